@@ -1,0 +1,61 @@
+# Visible Touch for ROS 2: the two commands a newcomer runs are `make demo` and `make test`.
+# Everything installs into virtualenvs inside the checkout; nothing touches the system Python.
+
+PYTHON ?= python3
+VENV := .venv
+VENV126 := .venv-numpy126
+PACKAGES := vt_msgs_py vt_runtime vt_sensor_driver vt_overlay vt_policy_bridge vt_sim
+PACKAGES126 := vt_msgs_py vt_runtime vt_overlay
+# The message, kinematics and overlay tests, repeated on numpy 1.26 (the robot's numpy).
+TESTS126 := src/vt_msgs_py/test src/vt_overlay/test
+PYTEST_ARGS ?=
+export MUJOCO_GL ?= egl
+
+.PHONY: help venv venv126 demo test test-numpy2 test-numpy126 lint bench sample clean
+
+help:
+	@echo "make demo   - set up and run the main job on the embedded default"
+	@echo "make test   - set up, lint and run the whole test suite (numpy 2, then numpy 1.26)"
+	@echo "make bench  - run the benchmarks in benchmarks/"
+	@echo "make sample - regenerate the sample recording under data/sample"
+
+$(VENV)/.stamp: requirements/numpy2.txt requirements/openpi.txt $(wildcard src/*/setup.py)
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --upgrade pip setuptools==84.2.1 wheel==0.48.0
+	$(VENV)/bin/pip install --quiet -r requirements/numpy2.txt
+	$(VENV)/bin/pip install --quiet --no-deps -r requirements/openpi.txt
+	$(VENV)/bin/pip install --quiet --no-deps --no-build-isolation $(addprefix -e src/,$(PACKAGES))
+	touch $@
+
+$(VENV126)/.stamp: requirements/numpy126.txt $(wildcard src/*/setup.py)
+	$(PYTHON) -m venv $(VENV126)
+	$(VENV126)/bin/pip install --quiet --upgrade pip setuptools==84.2.1 wheel==0.48.0
+	$(VENV126)/bin/pip install --quiet -r requirements/numpy126.txt
+	$(VENV126)/bin/pip install --quiet --no-deps --no-build-isolation $(addprefix -e src/,$(PACKAGES126))
+	touch $@
+
+venv: $(VENV)/.stamp
+venv126: $(VENV126)/.stamp
+
+demo: venv
+	$(VENV)/bin/python -m vt_runtime.demo
+
+lint: venv
+	$(VENV)/bin/ruff check src tests benchmarks
+
+test-numpy2: venv
+	$(VENV)/bin/python -m pytest $(PYTEST_ARGS)
+
+test-numpy126: venv126
+	$(VENV126)/bin/python -m pytest -p no:cacheprovider $(PYTEST_ARGS) $(TESTS126)
+
+test: lint test-numpy2 test-numpy126
+
+bench: venv
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(VENV)/bin/python $$b || exit 1; done
+
+sample: venv
+	$(VENV)/bin/python scripts/make_sample_recording.py -o data/sample
+
+clean:
+	rm -rf $(VENV) $(VENV126) out .pytest_cache

@@ -1,0 +1,228 @@
+"""The node seam: what a Visible Touch node may ask of the middleware, and nothing more.
+
+A node class takes a :class:`NodeContext` in its constructor and never imports rclpy. The same
+class then runs under ROS 2 (``vt_runtime.ros_adapter`` wraps an ``rclpy.node.Node``) and in the
+deterministic in-process executor (``vt_runtime.executor``) used for replay, tests and the demo.
+
+The method names and argument orders follow rclpy's ``Node`` so that a ROS 2 developer reads a
+node without a glossary. Three deliberate differences:
+
+* message and service types are strings (``'sensor_msgs/msg/Image'``); messages a node builds
+  are the dataclasses of :func:`vt_msgs_py.typestore.msg_class`, and messages it receives are
+  read by attribute only (rclpy objects on ROS, dataclasses off it);
+* every publisher and subscription names its QoS (there is no default, as in rclpy);
+* time is integer nanoseconds of the node's clock (:meth:`NodeContext.now_ns`): ROS time on the
+  robot, the executor's clock in replay.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import threading
+from collections.abc import Awaitable, Callable, Generator
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+
+class Reliability(enum.Enum):
+    RELIABLE = 'reliable'
+    BEST_EFFORT = 'best_effort'
+
+
+class Durability(enum.Enum):
+    VOLATILE = 'volatile'
+    TRANSIENT_LOCAL = 'transient_local'
+
+
+@dataclasses.dataclass(frozen=True)
+class QoS:
+    """The QoS policies we set; history is always keep-last ``depth``."""
+
+    reliability: Reliability
+    durability: Durability = Durability.VOLATILE
+    depth: int = 5
+
+
+#: Subscriptions to sensor streams: best-effort matches every publisher (rclpy's
+#: ``qos_profile_sensor_data`` is best-effort, volatile, keep-last 5).
+SENSOR_DATA = QoS(Reliability.BEST_EFFORT, Durability.VOLATILE, 5)
+#: Our publications: reliable keep-last 5 matches every subscriber, so remapping an output into
+#: an existing node just works.
+RELIABLE = QoS(Reliability.RELIABLE, Durability.VOLATILE, 5)
+#: ``/robot_description`` and other latched topics.
+LATCHED = QoS(Reliability.RELIABLE, Durability.TRANSIENT_LOCAL, 1)
+
+
+@dataclasses.dataclass(frozen=True)
+class ParameterDescriptor:
+    """Mirror of ``rcl_interfaces/msg/ParameterDescriptor``: what the middleware enforces.
+
+    :param description: one line shown by ``ros2 param describe``.
+    :param read_only: set at start, refused afterwards (e.g. a serial ``port``).
+    :param integer_range: inclusive ``(from_value, to_value, step)``; step 0 means any.
+    :param floating_point_range: inclusive ``(from_value, to_value, step)``; step 0 means any.
+    :param additional_constraints: free text, e.g. the allowed values of an enum.
+    :param choices: allowed values of a string parameter (checked by us, listed in
+        ``additional_constraints`` on ROS).
+    """
+
+    description: str
+    read_only: bool = False
+    integer_range: tuple[int, int, int] | None = None
+    floating_point_range: tuple[float, float, float] | None = None
+    additional_constraints: str = ''
+    choices: tuple[str, ...] | None = None
+
+
+class Parameter(NamedTuple):
+    name: str
+    value: Any
+
+
+class SetParametersResult(NamedTuple):
+    successful: bool
+    reason: str = ''
+
+
+class Future:
+    """A result that arrives later, awaitable from a service or timer coroutine.
+
+    ``__await__`` yields ``None`` until done, which is exactly what rclpy's ``Task`` expects
+    from an awaitable, so the same ``async def`` callback runs under rclpy and in-process.
+    Thread-safe: a serial thread may complete a future the executor awaits.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._done = False
+        self._result: Any = None
+        self._exception: BaseException | None = None
+        self._callbacks: list[Callable[[Future], None]] = []
+
+    def done(self) -> bool:
+        return self._done
+
+    def result(self) -> Any:
+        """The result; raises the stored exception, or ``RuntimeError`` if not done."""
+        if not self._done:
+            raise RuntimeError('future is not done')
+        if self._exception is not None:
+            raise self._exception
+        return self._result
+
+    def exception(self) -> BaseException | None:
+        return self._exception
+
+    def set_result(self, result: Any) -> None:
+        self._finish(result, None)
+
+    def set_exception(self, exception: BaseException) -> None:
+        self._finish(None, exception)
+
+    def add_done_callback(self, callback: Callable[[Future], None]) -> None:
+        with self._lock:
+            if not self._done:
+                self._callbacks.append(callback)
+                return
+        callback(self)
+
+    def _finish(self, result: Any, exception: BaseException | None) -> None:
+        with self._lock:
+            if self._done:
+                return
+            self._result, self._exception, self._done = result, exception, True
+            callbacks, self._callbacks = self._callbacks, []
+        for callback in callbacks:
+            callback(self)
+
+    def __await__(self) -> Generator[None, None, Any]:
+        while not self._done:
+            yield None
+        return self.result()
+
+
+@runtime_checkable
+class Logger(Protocol):
+    """rclpy's ``RcutilsLogger`` subset: ``throttle_duration_sec`` and ``once`` as keywords."""
+
+    def debug(self, message: str, **kwargs: Any) -> bool: ...
+    def info(self, message: str, **kwargs: Any) -> bool: ...
+    def warning(self, message: str, **kwargs: Any) -> bool: ...
+    def error(self, message: str, **kwargs: Any) -> bool: ...
+
+
+class Publisher(Protocol):
+    topic_name: str
+
+    def publish(self, msg: Any) -> None:
+        """Send ``msg``; safe to call from any thread."""
+
+    def get_subscription_count(self) -> int: ...
+
+
+class Subscription(Protocol):
+    topic_name: str
+
+
+class Timer(Protocol):
+    def cancel(self) -> None: ...
+
+
+class Service(Protocol):
+    srv_name: str
+
+
+class Client(Protocol):
+    srv_name: str
+
+    def call_async(self, request: Any) -> Future: ...
+    def service_is_ready(self) -> bool: ...
+
+
+#: A service callback gets (request, response) and returns the response, directly or from an
+#: ``async def`` (so it can ``await`` a :class:`Future` before answering).
+ServiceCallback = Callable[[Any, Any], Any | Awaitable[Any]]
+
+
+class NodeContext(Protocol):
+    """Everything a node may use. Implemented by the rclpy adapter and the in-process executor."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def namespace(self) -> str: ...
+
+    def get_logger(self) -> Logger: ...
+
+    def now_ns(self) -> int:
+        """Current time of the node's clock, integer nanoseconds (thread-safe)."""
+
+    def declare_parameter(self, name: str, value: Any, descriptor: ParameterDescriptor) -> Any:
+        """Declare ``name`` with default ``value``; return the value in force (override or default)."""
+
+    def get_parameter(self, name: str) -> Any: ...
+
+    def add_on_set_parameters_callback(
+        self, callback: Callable[[list[Parameter]], SetParametersResult]
+    ) -> None:
+        """Validate (and apply) runtime changes; the callback must accept names it does not know."""
+
+    def resolve_topic_name(self, topic: str) -> str:
+        """The fully qualified name after namespace and remapping (``ros2 topic list`` form)."""
+
+    def create_publisher(self, msg_type: str, topic: str, qos: QoS) -> Publisher: ...
+
+    def create_subscription(
+        self, msg_type: str, topic: str, callback: Callable[[Any], None], qos: QoS
+    ) -> Subscription: ...
+
+    def create_service(self, srv_type: str, srv_name: str, callback: ServiceCallback) -> Service: ...
+
+    def create_client(self, srv_type: str, srv_name: str) -> Client: ...
+
+    def create_timer(self, period_s: float, callback: Callable[[], Any]) -> Timer:
+        """Call ``callback`` every ``period_s`` seconds of the node's clock (may be ``async``)."""
+
+    def call_soon_threadsafe(self, callback: Callable[[], Any]) -> None:
+        """Run ``callback`` on the node's executor thread as soon as possible (from any thread)."""

@@ -1,0 +1,262 @@
+"""The deterministic in-process executor: the same node classes as on the robot, without ROS.
+
+Two clocks, as DESIGN.md asks:
+
+* ``realtime=False`` (replay, tests): the clock jumps to the next event, so an hour of bag runs
+  as fast as the callbacks allow, and two runs produce the same messages in the same order;
+* ``realtime=True`` (the demo, anything with a pty, a socket or a policy server in the loop): the
+  wall clock; other threads may publish, complete futures and ``call_soon_threadsafe``.
+
+Every message is delivered in stamp order (its publish time on this clock), FIFO within one
+stamp, to every subscription whose resolved topic matches; messages are passed by reference,
+as ROS intra-process delivery does, so subscribers must not mutate them. Callbacks run on the
+thread that spins. A callback that raises is logged, counted in :attr:`Executor.callback_errors`
+and does not stop the graph.
+"""
+
+from __future__ import annotations
+
+import heapq
+import inspect
+import itertools
+import logging
+import threading
+import time
+from collections.abc import Callable, Coroutine, Iterable
+from typing import Any
+
+from vt_runtime.context import QoS
+from vt_runtime.inprocess_context import InProcessContext, TopicBus
+
+_LOG = logging.getLogger('vt.executor')
+#: How often pending coroutines are re-polled on the wall clock while nothing else happens.
+_TASK_POLL_S = 0.001
+
+Tap = Callable[[str, str, Any, int], None]
+
+
+class Executor:
+    """Runs in-process nodes on a bag clock or the wall clock.
+
+    :param realtime: wall clock (``True``) or event-driven simulated clock (``False``).
+    :param start_ns: initial time of the simulated clock, nanoseconds (ignored in real time).
+    """
+
+    def __init__(self, realtime: bool = False, start_ns: int = 0) -> None:
+        self.realtime = realtime
+        self._sim_now_ns = int(start_ns)
+        self._cond = threading.Condition(threading.RLock())
+        self._events: list[tuple[int, int, Callable[[], Any]]] = []
+        self._seq = itertools.count()
+        self._tasks: list[Coroutine[Any, Any, Any]] = []
+        self._nodes: list[Any] = []
+        self._contexts: list[InProcessContext] = []
+        self._shutdown = False
+        self.bus = TopicBus(self)
+        self.callback_errors: list[tuple[str, BaseException]] = []
+
+    # --- clock -------------------------------------------------------------------------------
+    def now_ns(self) -> int:
+        """Current time of this executor's clock, integer nanoseconds."""
+        if self.realtime:
+            return time.time_ns()
+        return self._sim_now_ns
+
+    # --- graph construction --------------------------------------------------------------------
+    def create_context(
+        self,
+        name: str,
+        namespace: str = '',
+        parameters: dict[str, Any] | None = None,
+        remappings: dict[str, str] | Iterable[str] | None = None,
+    ) -> InProcessContext:
+        """A :class:`~vt_runtime.context.NodeContext` for a node (or a test probe) named ``name``.
+
+        :param parameters: overrides of declared parameters, by name.
+        :param remappings: ``{'/from': '/to'}`` or ROS rules ``['from:=to', ...]``.
+        """
+        ctx = InProcessContext(self, name, namespace, dict(parameters or {}), remappings)
+        self._contexts.append(ctx)
+        return ctx
+
+    def spawn(self, node_class: type, name: str, namespace: str = '',
+              parameters: dict[str, Any] | None = None,
+              remappings: dict[str, str] | Iterable[str] | None = None) -> Any:
+        """Construct ``node_class(ctx)`` on a new context; :meth:`shutdown` will shut it down."""
+        ctx = self.create_context(name, namespace, parameters, remappings)
+        node = node_class(ctx)
+        self._nodes.append(node)
+        return node
+
+    def add_tap(self, tap: Tap) -> None:
+        """Call ``tap(topic, msg_type, msg, stamp_ns)`` for every message delivered (recording)."""
+        self.bus.taps.append(tap)
+
+    def inject(self, topic: str, msg_type: str, msg: Any, stamp_ns: int) -> None:
+        """Deliver ``msg`` on ``topic`` at ``stamp_ns`` as if a publisher outside the graph sent it."""
+        self.bus.check_type(topic, msg_type, 'an injected message')
+        self.schedule(stamp_ns, lambda: self.bus.deliver(topic, msg_type, msg, stamp_ns))
+
+    # --- events --------------------------------------------------------------------------------
+    def schedule(self, due_ns: int, action: Callable[[], Any]) -> None:
+        """Run ``action`` on the executor thread at ``due_ns`` (thread-safe)."""
+        with self._cond:
+            heapq.heappush(self._events, (int(due_ns), next(self._seq), action))
+            self._cond.notify_all()
+
+    def call_soon_threadsafe(self, action: Callable[[], Any]) -> None:
+        self.schedule(self.now_ns(), action)
+
+    def run_callback(self, label: str, callback: Callable[..., Any], *args: Any) -> Any:
+        """Run a node callback; coroutines become tasks; exceptions are logged and counted."""
+        try:
+            result = callback(*args)
+        except Exception as exc:  # noqa: BLE001 - one failing callback must not stop the graph
+            self._record_error(label, exc)
+            return None
+        if inspect.iscoroutine(result):
+            self._step_task(label, result)
+            return None
+        return result
+
+    def start_task(self, label: str, coroutine: Coroutine[Any, Any, Any]) -> None:
+        self._step_task(label, coroutine)
+
+    def _step_task(self, label: str, coroutine: Coroutine[Any, Any, Any]) -> None:
+        try:
+            coroutine.send(None)
+        except StopIteration:
+            return
+        except Exception as exc:  # noqa: BLE001
+            self._record_error(label, exc)
+            return
+        with self._cond:
+            self._tasks.append(coroutine)
+
+    def _record_error(self, label: str, exc: BaseException) -> None:
+        self.callback_errors.append((label, exc))
+        _LOG.error('callback %s failed: %s: %s', label, type(exc).__name__, exc, exc_info=exc)
+
+    def _poll_tasks(self) -> bool:
+        with self._cond:
+            tasks, self._tasks = self._tasks, []
+        for task in tasks:
+            self._step_task(getattr(task, '__qualname__', 'task'), task)
+        return bool(tasks)
+
+    # --- spinning ------------------------------------------------------------------------------
+    def spin_once(self, timeout_s: float | None = 0.0) -> bool:
+        """Process the next due event (waiting up to ``timeout_s`` in real time); True if one ran."""
+        action = self._next_action(timeout_s)
+        if action is None:
+            progressed = self._poll_tasks()
+            return progressed
+        action()
+        self._poll_tasks()
+        return True
+
+    def _next_action(self, timeout_s: float | None) -> Callable[[], Any] | None:
+        with self._cond:
+            if not self.realtime:
+                if not self._events:
+                    return None
+                due, _, action = heapq.heappop(self._events)
+                self._sim_now_ns = max(self._sim_now_ns, due)
+                return action
+            deadline = None if timeout_s is None else time.monotonic() + timeout_s
+            while True:
+                now = time.time_ns()
+                if self._events and self._events[0][0] <= now:
+                    return heapq.heappop(self._events)[2]
+                if self._shutdown:
+                    return None
+                wait = (self._events[0][0] - now) / 1e9 if self._events else None
+                if self._tasks:
+                    wait = _TASK_POLL_S if wait is None else min(wait, _TASK_POLL_S)
+                if deadline is not None:
+                    remaining = deadline - time.monotonic()
+                    if remaining <= 0:
+                        return None
+                    wait = remaining if wait is None else min(wait, remaining)
+                if wait is not None and wait <= 0:
+                    continue
+                self._cond.wait(wait)
+                if self._tasks:
+                    return None  # let the caller poll tasks
+
+    def spin_until(self, predicate: Callable[[], bool], timeout_s: float = 10.0) -> bool:
+        """Process events until ``predicate()`` holds; False after ``timeout_s`` of this clock."""
+        deadline = self.now_ns() + int(timeout_s * 1e9)
+        while not predicate():
+            if self.realtime:
+                remaining = (deadline - self.now_ns()) / 1e9
+                if remaining <= 0:
+                    return False
+                self.spin_once(min(remaining, 0.05))
+                continue
+            if not self._events or self._events[0][0] > deadline:
+                # Nothing is due before the deadline: give waiting coroutines one more poll (a
+                # future may have completed), then let the clock run out.
+                self._poll_tasks()
+                if predicate():
+                    return True
+                if not self._events or self._events[0][0] > deadline:
+                    self._sim_now_ns = max(self._sim_now_ns, deadline)
+                    return predicate()
+                continue
+            self.spin_once()
+        return True
+
+    def spin_for(self, seconds: float) -> None:
+        """Run every event due within the next ``seconds`` of this clock; the clock ends there."""
+        end = self.now_ns() + int(seconds * 1e9)
+        if self.realtime:
+            while (remaining := (end - time.time_ns()) / 1e9) > 0 and not self._shutdown:
+                self.spin_once(remaining)
+            return
+        while self._events and self._events[0][0] <= end:
+            self.spin_once()
+        self._poll_tasks()
+        self._sim_now_ns = max(self._sim_now_ns, end)
+
+    def spin(self) -> None:
+        """Real time: until :meth:`request_shutdown`; simulated: until no event is left."""
+        if self.realtime:
+            while not self._shutdown:
+                self.spin_once(0.1)
+            return
+        while self.spin_once():
+            pass
+
+    def pending_events(self) -> int:
+        with self._cond:
+            return len(self._events)
+
+    def request_shutdown(self) -> None:
+        """Make :meth:`spin` return (thread-safe; e.g. from a signal handler)."""
+        with self._cond:
+            self._shutdown = True
+            self._cond.notify_all()
+
+    def shutdown(self) -> None:
+        """Shut down spawned nodes (newest first), then every context."""
+        self.request_shutdown()
+        for node in reversed(self._nodes):
+            stop = getattr(node, 'shutdown', None)
+            if stop is not None:
+                try:
+                    stop()
+                except Exception as exc:  # noqa: BLE001 - shut the others down regardless
+                    self._record_error(f'{type(node).__name__}.shutdown', exc)
+        for ctx in self._contexts:
+            ctx.destroy()
+        self._nodes.clear()
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.shutdown()
+
+
+__all__ = ['Executor', 'QoS']
