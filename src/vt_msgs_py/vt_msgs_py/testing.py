@@ -1,0 +1,31 @@
+"""Where the shared third-party material lives, for tests and benchmarks.
+
+The xArm URDF, the real rosbag2 recordings and the D435 intrinsics are read in place from the
+``shared/data`` folder that sits beside the checkout (never copied into the repository). CI
+clones the repository next to a copy of that folder, so a missing folder is a broken setup,
+not a reason to skip: :func:`shared_data` fails loudly, naming where it looked.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from vt_msgs_py.errors import ConfigError
+
+#: The checkout's root (src/vt_msgs_py/vt_msgs_py/testing.py -> three levels up).
+REPO_ROOT = Path(__file__).resolve().parents[3]
+
+
+def shared_data_dir() -> Path:
+    """``$VT_SHARED_DATA`` if set, else ``<checkout>/../shared/data``."""
+    override = os.environ.get('VT_SHARED_DATA')
+    return Path(override) if override else REPO_ROOT.parent / 'shared' / 'data'
+
+
+def shared_data(relative: str) -> Path:
+    """The path of ``relative`` inside the shared data folder; ConfigError if it is not there."""
+    path = shared_data_dir() / relative
+    if not path.exists():
+        raise ConfigError(str(path), '', 'shared third-party data not found (set VT_SHARED_DATA to its folder)')
+    return path
