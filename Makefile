@@ -4,7 +4,7 @@
 PYTHON ?= python3
 VENV := .venv
 VENV126 := .venv-numpy126
-PACKAGES := vt_msgs_py vt_runtime vt_sensor_driver vt_overlay vt_policy_bridge vt_sim
+PACKAGES := vt_msgs_py vt_runtime vt_sensor_driver vt_overlay vt_policy_bridge vt_sim vt_dataset
 PACKAGES126 := vt_msgs_py vt_runtime vt_overlay
 # The message, kinematics and overlay tests, repeated on numpy 1.26 (the robot's numpy).
 TESTS126 := src/vt_msgs_py/test src/vt_overlay/test

@@ -1,0 +1,1 @@
+"""``vt-dataset``: one module per verb (record, export, accept, stats, characterize, validate)."""

@@ -1,0 +1,266 @@
+"""Recordings -> one dataset per overlay variant (LeRobot v2.1 or npz), on every core.
+
+Three phases, so that episode indices are contiguous and known before anything is written:
+
+1. *scan* every recording (:func:`~vt_dataset.episode.scan_episode`, in parallel): trajectory,
+   acceptance, length, frame choice;
+2. number the accepted episodes in input order and the tasks in first-seen order, then *write*
+   each episode (in parallel, one recording per worker): decode each chosen frame once, draw
+   every variant, letterbox, and stream into every variant's episode writer;
+3. write each dataset's metadata (``meta/*.jsonl``, ``info.json``) in the main process.
+
+Workers rebuild the rig, schema, URDF model and overlay engine from the (picklable) options;
+a fresh overlay engine per episode keeps one recording's joint and taxel history out of the next.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from vt_dataset.acceptance import AcceptanceCriteria
+from vt_dataset.episode import EpisodeScan, scan_episode
+from vt_dataset.errors import DatasetError
+from vt_dataset.frames import RenderReport, render_episode
+from vt_dataset.gripper import GripperConfig
+from vt_dataset.lerobot.video import VideoOptions
+from vt_dataset.lerobot.writer import EpisodeResult, EpisodeWriter, prepare_root, write_meta
+from vt_dataset.npz_writer import NpzEpisodeWriter, write_npz_index
+from vt_dataset.plan import ExportPlan, episode_vectors, make_plan
+from vt_dataset.sources import StreamConfig
+from vt_msgs_py.errors import VtError
+from vt_overlay.kinematics import RobotModel
+from vt_overlay.overlay_engine import OverlayEngine, OverlaySettings
+from vt_overlay.rig import VARIANTS, Rig, load_rig
+from vt_policy_bridge.kinematics import DEFAULT_ARM_JOINTS, EeKinematics
+from vt_policy_bridge.schemas import load_schema
+
+FORMATS = ('lerobot', 'npz')
+
+
+@dataclasses.dataclass(frozen=True)
+class ExportOptions:
+    """Everything an export needs, picklable and hashable (workers rebuild their state from it).
+
+    :param rig: rig file (cameras, pads, URDF, joint-state and taxel topics).
+    :param schema: observation schema preset or file (vt_policy_bridge).
+    :param variants: overlay variants, one dataset each (``none`` = plain images).
+    :param scale: per-channel scale file for raw taxels (default: the rig's ``scale_file``).
+    :param fps: control rate override, Hz (default: the schema's ``control_rate_hz``).
+    :param taxel_topic: TaxelArray topic override (default: the rig's ``sensor.taxel_topic``).
+    :param ee_frame: the URDF frame whose pose is the end effector (the bridge's ``ee_frame``).
+    :param ee_pose_topic: a recorded PoseStamped to use instead of forward kinematics.
+    :param include_rejected: export episodes that fail the acceptance criterion too.
+    """
+
+    rig: str
+    schema: str = 'visible_touch_xarm'
+    variants: tuple[str, ...] = ('avg_arrow',)
+    fmt: str = 'lerobot'
+    scale: str | None = None
+    fps: float | None = None
+    taxel_topic: str | None = None
+    urdf: str | None = None
+    ee_frame: str = 'link_tcp'
+    arm_joints: tuple[str, ...] = DEFAULT_ARM_JOINTS
+    ee_pose_topic: str | None = None
+    gripper: GripperConfig = dataclasses.field(default_factory=GripperConfig)
+    criteria: AcceptanceCriteria = dataclasses.field(default_factory=AcceptanceCriteria)
+    contact_threshold: float = 0.05
+    include_rejected: bool = False
+    task: str | None = None
+    video: VideoOptions = dataclasses.field(default_factory=VideoOptions)
+    robot_type: str = 'xarm7'
+
+    def __post_init__(self) -> None:
+        if self.fmt not in FORMATS:
+            raise DatasetError(f'format {self.fmt!r} is not one of {", ".join(FORMATS)}')
+        unknown = [v for v in self.variants if v not in VARIANTS]
+        if unknown or not self.variants:
+            raise DatasetError(f'variant(s) {unknown or "(none given)"} not in {", ".join(VARIANTS)}')
+
+
+@dataclasses.dataclass
+class _Context:
+    rig: Rig
+    plan: ExportPlan
+    streams: StreamConfig
+    kinematics: EeKinematics | None
+    robot: RobotModel | None
+
+
+def _urdf_path(rig: Rig, options: ExportOptions) -> Path | None:
+    if options.urdf:
+        return Path(options.urdf)
+    return rig.robot.urdf
+
+
+@functools.cache
+def context(options: ExportOptions) -> _Context:
+    """Rig, schema, plan, streams and kinematics for ``options`` (built once per process)."""
+    rig = load_rig(options.rig)
+    schema = load_schema(options.schema)
+    if options.fps is not None:
+        schema = dataclasses.replace(schema, control_rate_hz=float(options.fps))
+    plan = make_plan(schema, rig)
+    scale_file = options.scale or (str(rig.sensor.scale_file) if rig.sensor.scale_file else None)
+    pads = tuple(p.name for p in rig.sensor.pads)
+    scale = None
+    if scale_file:
+        from vt_sensor_driver.scale_file import load_scale
+
+        pads_list, scale = load_scale(scale_file, pads, rig.sensor.taxels_per_pad)
+        pads = tuple(pads_list)
+    streams = StreamConfig(
+        joint_state_topic=rig.robot.joint_state_topic, joint_names=dict(rig.robot.joint_names),
+        taxel_topic=options.taxel_topic or rig.sensor.taxel_topic, scale=scale, pads=pads,
+        ee_pose_topic=options.ee_pose_topic, gripper=options.gripper, contact_threshold=options.contact_threshold,
+    )
+    urdf = _urdf_path(rig, options)
+    kinematics = robot = None
+    if urdf is not None:
+        text = Path(urdf).read_text()
+        kinematics = EeKinematics(text, Path(urdf).name, rig.robot.base_frame, options.ee_frame, options.arm_joints)
+        robot = kinematics.robot
+    elif options.ee_pose_topic is None:
+        raise DatasetError(f'{options.rig}: the rig has no URDF file (robot_description); pass --urdf')
+    return _Context(rig, plan, streams, kinematics, robot)
+
+
+def scan_one(options: ExportOptions, path: str, camera_topics: bool = True) -> EpisodeScan | str:
+    """First pass over one recording; a failure comes back as its message (one bad bag never stops the rest)."""
+    try:
+        ctx = context(options)
+        topics = [s.topic for s in ctx.plan.slots] if camera_topics else []
+        pose = ctx.kinematics.pose if ctx.kinematics is not None else None
+        return scan_episode(path, ctx.streams, pose, ctx.plan.fps, topics, options.arm_joints if pose else (),
+                            options.criteria, options.task)
+    except (VtError, OSError) as exc:
+        return f'{path}: {exc}'
+
+
+@dataclasses.dataclass(frozen=True)
+class WriteJob:
+    scan: EpisodeScan
+    episode_index: int
+    index_start: int
+    task_index: int
+
+
+def variant_root(output: str | Path, variant: str) -> Path:
+    return Path(output) / variant
+
+
+def write_one(options: ExportOptions, output: str, job: WriteJob) -> tuple[int, dict[str, EpisodeResult] | str,
+                                                                           RenderReport]:
+    """Second pass for one episode, into every variant's dataset."""
+    report = RenderReport()
+    sinks: dict[str, list[Any]] = {}
+    try:
+        ctx = context(options)
+        layout = ctx.plan.layout(options.robot_type)
+        scan, length = job.scan, job.scan.acceptance.steps
+        for variant in options.variants:
+            root = variant_root(output, variant)
+            if options.fmt == 'lerobot':
+                sink: Any = EpisodeWriter(root, layout, job.episode_index, job.index_start, job.task_index,
+                                          scan.task, length, options.video)
+            else:
+                sink = NpzEpisodeWriter(root, layout, job.episode_index, scan.task, length)
+            sinks[variant] = [sink]
+        state, actions = episode_vectors(scan, ctx.plan, ctx.streams)
+        vectors = {ctx.plan.state_feature.key: state, ctx.plan.action_feature.key: actions}
+        engine = None
+        if ctx.robot is not None and any(v != 'none' for v in options.variants):
+            engine = OverlayEngine(ctx.rig, ctx.robot, OverlaySettings.from_rig(ctx.rig))
+        report = render_episode(scan, ctx.plan, ctx.rig, engine, ctx.streams, options.variants, sinks, vectors)
+        return job.episode_index, {v: s[0].close() for v, s in sinks.items()}, report
+    except (VtError, OSError) as exc:
+        for group in sinks.values():
+            for sink in group:
+                sink.abort()
+        return job.episode_index, f'{job.scan.source}: {exc}', report
+
+
+@dataclasses.dataclass
+class ExportSummary:
+    """What happened to every input, and where the datasets are."""
+
+    roots: dict[str, Path]
+    episodes: list[tuple[str, int]]
+    rejected: list[tuple[str, tuple[str, ...]]]
+    failed: list[str]
+    report: RenderReport
+    tasks: list[str]
+
+
+def _map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int, desc: str, progress: bool) -> Iterator[Any]:
+    bar = tqdm(total=len(items), desc=desc, unit='ep', disable=not progress)
+    try:
+        if jobs <= 1 or len(items) <= 1:
+            for item in items:
+                yield fn(item)
+                bar.update()
+            return
+        with multiprocessing.get_context('fork').Pool(min(jobs, len(items))) as pool:
+            for result in pool.imap(fn, items):
+                yield result
+                bar.update()
+    finally:
+        bar.close()
+
+
+def scan_all(paths: Sequence[str], options: ExportOptions, jobs: int | None = None, progress: bool = True,
+             camera_topics: bool = False) -> list[EpisodeScan | str]:
+    """First pass over every recording (in parallel), in input order; failures as messages."""
+    jobs = jobs or os.cpu_count() or 1
+    scan = functools.partial(scan_one, options, camera_topics=camera_topics)
+    return list(_map(scan, list(paths), jobs, 'scan', progress))
+
+
+def export(paths: Iterable[str | Path], options: ExportOptions, output: str | Path, jobs: int | None = None,
+           overwrite: bool = False, progress: bool = True) -> ExportSummary:
+    """Export recordings into ``output/<variant>/`` for every variant.
+
+    :param jobs: worker processes (default: every core).
+    """
+    paths = [str(p) for p in paths]
+    jobs = jobs or os.cpu_count() or 1
+    ctx = context(options)
+    roots = {v: prepare_root(variant_root(output, v), overwrite) for v in options.variants}
+    scans = list(_map(functools.partial(scan_one, options), paths, jobs, 'scan', progress))
+    failed = [s for s in scans if isinstance(s, str)]
+    good = [s for s in scans if not isinstance(s, str)]
+    rejected = [(s.source, s.acceptance.reasons) for s in good if not s.acceptance.accepted]
+    chosen = [s for s in good if (s.acceptance.accepted or options.include_rejected) and s.acceptance.steps > 0]
+    tasks = list(dict.fromkeys(s.task for s in chosen))
+    work, start = [], 0
+    for index, scan in enumerate(chosen):
+        work.append(WriteJob(scan, index, start, tasks.index(scan.task)))
+        start += scan.acceptance.steps
+    results: dict[int, dict[str, EpisodeResult]] = {}
+    report = RenderReport()
+    writer = functools.partial(write_one, options, str(output))
+    for index, result, part in _map(writer, work, jobs, 'export', progress):
+        report.merge(part)
+        if isinstance(result, str):
+            failed.append(result)
+        else:
+            results[index] = result
+    if len(results) != len(work):
+        raise DatasetError('export failed for: ' + '; '.join(failed[-(len(work) - len(results)):]))
+    layout = ctx.plan.layout(options.robot_type)
+    for variant, root in roots.items():
+        written = [results[i][variant] for i in sorted(results)]
+        if options.fmt == 'lerobot':
+            write_meta(root, layout, written, tasks)
+        else:
+            write_npz_index(root, written, layout.fps)
+    return ExportSummary(roots, [(s.source, i) for i, s in enumerate(chosen)], rejected, failed, report, tasks)
