@@ -1,0 +1,343 @@
+"""Writing a recording: a new rosbag2 folder (``metadata.yaml`` v9 + one ``.mcap``).
+
+The MCAP is what rosbag2's MCAP storage plugin writes on Jazzy, so ``ros2 bag``, Foxglove,
+rosbags and mcap-ros2-support all read it: profile ``ros2``; message encoding ``cdr``; one schema
+per type, encoding ``ros2msg``, holding the definition with every dependency (``====`` /
+``MSG:`` sections, from rosbags' ``generate_msgdef(..., ros_version=2)``); channel metadata
+``offered_qos_profiles`` (YAML string, Jazzy's string policies) and ``topic_type_hash``
+(RIHS01); zstd chunks with message indexes, chunk indexes, a Statistics record and a summary;
+and, like rosbag2, a ``rosbag2`` metadata record embedding the final ``metadata.yaml``.
+
+Crash safety: mcap's Python writer closes a chunk only when it outgrows ``chunk_size``, so at a
+low data rate a killed recorder would lose everything since the last full chunk. Here chunks
+are closed (and the file flushed to the OS) by size *or* once they span ``max_chunk_duration_s``
+of log time, so a process crash loses at most about that much; ``metadata.yaml`` is written by
+:meth:`BagWriter.finish`, and a folder without it stays readable by
+:func:`~vt_msgs_py.bag.reader.open_bag`. (Chunks are not fsynced one by one: a power cut can
+lose what the OS had not written yet.)
+"""
+
+from __future__ import annotations
+
+import numbers
+import os
+import struct
+import sys
+from collections.abc import Iterable
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+from rosbags.interfaces import Qos
+from rosbags.serde import SerdeError
+from rosbags.typesys.base import TypesysError
+
+from vt_msgs_py.bag.metadata import (
+    BagMetadata,
+    FileInformation,
+    TopicMetadata,
+    metadata_to_dict,
+    write_metadata,
+)
+from vt_msgs_py.bag.qos import default_qos, dump_yaml, qos_to_yaml
+from vt_msgs_py.errors import BagError
+from vt_msgs_py.typestore import typestore
+
+DEFAULT_CHUNK_SIZE = 2**20  # bytes; mcap's own default
+_COMPRESSION = {
+    'zstd': CompressionType.ZSTD,
+    'lz4': CompressionType.LZ4,
+    'none': CompressionType.NONE,
+    '': CompressionType.NONE,
+}
+_MESSAGE_OVERHEAD = 31  # bytes of an MCAP Message record besides its data
+_UINT64 = 2**64
+
+try:
+    _VERSION = version('vt_msgs_py')
+except PackageNotFoundError:  # running from a source tree that was never installed
+    _VERSION = '0'
+
+
+class _Topic:
+    """A declared topic: its channel and what metadata.yaml will say about it."""
+
+    def __init__(self, channel_id: int, msgtype: str, qos: tuple[Qos, ...], type_hash: str) -> None:
+        self.channel_id = channel_id
+        self.msgtype = msgtype
+        self.qos = qos
+        self.type_hash = type_hash
+        self.count = 0
+
+
+class BagWriter:
+    """Create a new rosbag2 folder and write messages to it.
+
+    Use as a context manager (``finish()`` runs on exit, also when the body raised, so what was
+    written stays a complete bag) or call :meth:`finish` yourself::
+
+        with BagWriter('out/episode_3') as bag:
+            bag.write('/vt/taxels', msg, log_time_ns)
+
+    :param folder: the bag folder; must not exist or be empty. The file is
+        ``<folder>/<folder name>_0.mcap``.
+    :param chunk_size: close a chunk once it holds about this many bytes (before compression).
+    :param max_chunk_duration_s: close a chunk once it spans this much log time, seconds: the
+        most a crash of the writing process loses.
+    :param compression: chunk compression: ``'zstd'``, ``'lz4'`` or ``'none'``.
+    :param custom_data: initial rosbag2 ``custom_data`` (str -> str).
+    :raises BagError: the folder exists and is not empty, or is not a folder.
+    :raises ValueError: an argument is out of range.
+    """
+
+    def __init__(
+        self,
+        folder: str | os.PathLike[str],
+        *,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        max_chunk_duration_s: float = 1.0,
+        compression: str = 'zstd',
+        custom_data: dict[str, str] | None = None,
+    ) -> None:
+        if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size <= 0:
+            raise ValueError(f'chunk_size must be a positive int (bytes), got {chunk_size!r}')
+        if not max_chunk_duration_s > 0:
+            raise ValueError(f'max_chunk_duration_s must be > 0 seconds, got {max_chunk_duration_s!r}')
+        if compression not in _COMPRESSION:
+            raise ValueError(f"compression must be 'zstd', 'lz4' or 'none', got {compression!r}")
+        self.folder = Path(folder)
+        self.path = self.folder / f'{self.folder.name}_0.mcap'
+        if self.folder.exists() and (not self.folder.is_dir() or any(self.folder.iterdir())):
+            raise BagError(
+                f'{self.folder}: exists and is not an empty folder; a bag is always written to a new one'
+            )
+        self._chunk_size = chunk_size
+        self._max_span_ns = int(max_chunk_duration_s * 1e9)
+        self._compression = compression
+        self._finished = False
+        self._custom: dict[str, str] = {}
+        for key, value in (custom_data or {}).items():
+            self.set_custom_data(key, value)
+        self._stream: IO[bytes] | None = None
+        self._mcap: Writer | None = None
+        self._topics: dict[str, _Topic] = {}
+        self._schemas: dict[str, int] = {}
+        self._chunk_bytes = 0
+        self._chunk_min: int | None = None
+        self._chunk_max = 0
+        self._first: int | None = None
+        self._last = 0
+
+    def __enter__(self) -> BagWriter:
+        self.open()
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.finish()
+
+    def open(self) -> None:
+        """Create the folder and start the MCAP (done by the first write if not called)."""
+        if self._mcap is not None:
+            return
+        self._check_open()
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            self._stream = open(self.path, 'xb')  # noqa: SIM115 - closed by finish()
+        except OSError as exc:
+            raise BagError(f'{self.path}: cannot create: {exc.strerror}') from None
+        self._mcap = Writer(self._stream, chunk_size=sys.maxsize, compression=_COMPRESSION[self._compression])
+        self._mcap.start(profile='ros2', library=f'vt_msgs_py/{_VERSION}; {LIBRARY_IDENTIFIER}')
+
+    def add_topic(self, topic: str, msgtype: str, qos: Qos | Iterable[Qos] | None = None) -> None:
+        """Declare a topic (optional: the first write declares it with the default QoS).
+
+        :param topic: topic name, e.g. ``'/vt/taxels'``.
+        :param msgtype: ROS 2 type known to the typestore, e.g. ``'vt_msgs/msg/TaxelArray'``.
+        :param qos: offered profile(s) to record; ``None``: reliable, volatile, keep-last 5.
+        :raises BagError: the topic was declared with another type, or the type is unknown.
+        """
+        if not isinstance(topic, str) or not topic:
+            raise ValueError(f'topic must be a non-empty name, got {topic!r}')
+        known = self._topics.get(topic)
+        if known is not None:
+            if known.msgtype != msgtype:
+                raise BagError(
+                    f'{self.path}: topic {topic!r} is {known.msgtype}, cannot also write {msgtype}'
+                )
+            return
+        self.open()
+        assert self._mcap is not None
+        store = typestore()
+        try:
+            msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+            type_hash = store.hash_rihs01(msgtype)
+        except (TypesysError, KeyError) as exc:
+            raise BagError(
+                f'{self.path}: topic {topic!r}: type {msgtype!r} is not in the typestore ({exc})'
+            ) from None
+        if qos is None:
+            profiles: tuple[Qos, ...] = (default_qos(),)
+        elif isinstance(qos, Qos):
+            profiles = (qos,)
+        else:
+            profiles = tuple(qos)
+        schema_id = self._schemas.get(msgtype)
+        if schema_id is None:
+            schema_id = self._mcap.register_schema(msgtype, 'ros2msg', msgdef.encode())
+            self._schemas[msgtype] = schema_id
+        metadata = {'offered_qos_profiles': qos_to_yaml(profiles), 'topic_type_hash': type_hash}
+        channel_id = self._mcap.register_channel(topic, 'cdr', schema_id, metadata)
+        self._topics[topic] = _Topic(channel_id, msgtype, profiles, type_hash)
+
+    def write(
+        self,
+        topic: str,
+        msg: Any,
+        log_time_ns: int,
+        msgtype: str | None = None,
+        publish_time_ns: int | None = None,
+    ) -> None:
+        """Serialize a typestore dataclass to CDR and write it.
+
+        :param topic: topic name.
+        :param msg: the message (a :mod:`vt_msgs_py.typestore` dataclass).
+        :param log_time_ns: receive time, int nanoseconds (the bag's clock).
+        :param msgtype: its type; default ``msg.__msgtype__``.
+        :param publish_time_ns: publish time, int nanoseconds; default ``log_time_ns``.
+        :raises BagError: the message does not serialize as ``msgtype``.
+        """
+        msgtype = msgtype or getattr(msg, '__msgtype__', None)
+        if not msgtype:
+            raise ValueError(f'{topic}: cannot tell the type of {type(msg).__name__}; pass msgtype')
+        try:
+            data = typestore().serialize_cdr(msg, msgtype)
+        except (
+            SerdeError,
+            TypesysError,
+            KeyError,
+            AttributeError,
+            TypeError,
+            ValueError,
+            struct.error,
+        ) as exc:
+            raise BagError(f'{self.path}: {topic}: cannot serialize as {msgtype}: {exc!r}') from None
+        self.write_raw(topic, msgtype, data, log_time_ns, publish_time_ns)
+
+    def write_raw(
+        self,
+        topic: str,
+        msgtype: str,
+        data: bytes | bytearray | memoryview,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
+    ) -> None:
+        """Write already serialized CDR bytes unchanged (replay tools copy input topics this way).
+
+        :param data: CDR with its 4-byte encapsulation header, e.g. :attr:`BagMessage.data`.
+        :param log_time_ns: receive time, int nanoseconds.
+        :param publish_time_ns: publish time, int nanoseconds; default ``log_time_ns``.
+        """
+        self._check_open()
+        log_time = _stamp('log_time_ns', log_time_ns)
+        publish_time = log_time if publish_time_ns is None else _stamp('publish_time_ns', publish_time_ns)
+        if not isinstance(data, (bytes, bytearray, memoryview)) or len(data) < 4:
+            raise BagError(
+                f'{self.path}: {topic}: data must be CDR bytes (>= 4 with the header), '
+                f'got {type(data).__name__}'
+            )
+        self.add_topic(topic, msgtype)  # declares it, or checks the type of a declared one
+        entry = self._topics[topic]
+        assert self._mcap is not None
+        if self._chunk_min is not None:
+            span = max(self._chunk_max, log_time) - min(self._chunk_min, log_time)
+            if span >= self._max_span_ns:
+                self.flush()
+        entry.count += 1
+        self._mcap.add_message(entry.channel_id, log_time, bytes(data), publish_time, entry.count)
+        self._chunk_min = log_time if self._chunk_min is None else min(self._chunk_min, log_time)
+        self._chunk_max = max(self._chunk_max, log_time)
+        self._first = log_time if self._first is None else min(self._first, log_time)
+        self._last = max(self._last, log_time)
+        self._chunk_bytes += len(data) + _MESSAGE_OVERHEAD
+        if self._chunk_bytes >= self._chunk_size:
+            self.flush()
+
+    def flush(self) -> None:
+        """Close the open chunk and hand everything to the OS now.
+
+        Writes do this by themselves (by size and by log-time span); a recorder that may sit idle
+        calls it from a timer so that an idle period cannot hold data unwritten.
+        """
+        if self._mcap is not None and not self._finished:
+            self._mcap.flush()
+        self._chunk_bytes = 0
+        self._chunk_min = None
+        self._chunk_max = 0
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Set a rosbag2 ``custom_data`` entry (written to metadata.yaml by :meth:`finish`)."""
+        self._check_open()
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise ValueError(f'custom_data keys and values are strings, got {key!r}: {value!r}')
+        self._custom[key] = value
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return sum(t.count for t in self._topics.values())
+
+    def metadata(self) -> BagMetadata:
+        """The metadata.yaml content for what has been written so far."""
+        first = self._first if self._first is not None else 0
+        duration = self._last - first if self._first is not None else 0
+        count = self.message_count
+        return BagMetadata(
+            starting_time_ns=first,
+            duration_ns=duration,
+            message_count=count,
+            topics=tuple(
+                TopicMetadata(name, t.msgtype, 'cdr', t.qos, t.type_hash, t.count)
+                for name, t in self._topics.items()
+            ),
+            relative_file_paths=(self.path.name,),
+            files=(FileInformation(self.path.name, first, duration, count),),
+            custom_data=dict(self._custom),
+        )
+
+    def finish(self) -> None:
+        """Close the last chunk, write the summary, close the file, write metadata.yaml.
+
+        Idempotent; also run on leaving the ``with`` block.
+        """
+        if self._finished:
+            return
+        self.open()
+        assert self._mcap is not None and self._stream is not None
+        self._mcap.flush()
+        meta = self.metadata()
+        self._mcap.add_metadata(
+            'rosbag2', {'serialized_metadata': dump_yaml(metadata_to_dict(meta)).rstrip('\n')}
+        )
+        self._mcap.finish()
+        self._finished = True
+        try:
+            self._stream.flush()
+            os.fsync(self._stream.fileno())
+        finally:
+            self._stream.close()
+        write_metadata(meta, self.folder)
+
+    def _check_open(self) -> None:
+        if self._finished:
+            raise BagError(f'{self.path}: the bag is finished; nothing more can be written to it')
+
+
+def _stamp(field: str, value: Any) -> int:
+    """An MCAP timestamp: an integer number of nanoseconds in [0, 2**64)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 0 <= int(value) < _UINT64:
+        raise ValueError(f'{field} must be an int of nanoseconds in [0, 2**64), got {value!r}')
+    return int(value)
