@@ -16,7 +16,10 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>vt_msgs</exec_depend>
   <exec_depend>vt_msgs_py</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>python3-pytest</test_depend>

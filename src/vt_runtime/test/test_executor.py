@@ -65,7 +65,10 @@ def test_publish_from_a_callback_is_delivered_at_its_publish_time():
 
 def test_remapping_in_ros_syntax_and_private_names():
     ex = Executor()
-    node = ex.create_context('overlay', namespace='cam', remappings=['image:=/camera/color/image_raw'])
+    node = ex.create_context('overlay', namespace='cam',
+                             remappings=['image:=/camera/color/image_raw', 'other:x:=/nope', 'overlay:y:=/yes'])
+    assert node.resolve_topic_name('x') == '/cam/x'
+    assert node.resolve_topic_name('y') == '/yes'
     assert node.resolve_topic_name('image') == '/camera/color/image_raw'
     assert node.resolve_topic_name('~/zero') == '/cam/overlay/zero'
     assert node.resolve_topic_name('/abs') == '/abs'
@@ -82,16 +85,19 @@ def test_type_mismatch_on_one_topic_is_refused_with_the_topic_name():
 
 def test_parameters_overrides_descriptors_and_callbacks():
     ex = Executor()
-    ctx = ex.create_context('n', parameters={'rate': 20})
+    ctx = ex.create_context('n', parameters={'rate': 20.0, 'gain': 2})
     ranged = ParameterDescriptor('rate', floating_point_range=(1.0, 100.0, 0.0))
     assert ctx.declare_parameter('rate', 10.0, ranged) == 20.0
+    with pytest.raises(ConfigError, match='gain.*write 2.0'):
+        ctx.declare_parameter('gain', 1.0, ParameterDescriptor('gain'))
     ctx.declare_parameter('port', '/dev/ttyUSB0', ParameterDescriptor('port', read_only=True))
     assert not ctx.set_parameters({'port': '/dev/ttyUSB1'}).successful
     assert 'outside' in ctx.set_parameters({'rate': 500.0}).reason
     assert not ctx.set_parameters({'rate': 'fast'}).successful
     seen = []
     ctx.add_on_set_parameters_callback(lambda ps: seen.extend(ps) or SetParametersResult(True))
-    assert ctx.set_parameters({'rate': 50}).successful
+    assert not ctx.set_parameters({'rate': 50}).successful
+    assert ctx.set_parameters({'rate': 50.0}).successful
     assert ctx.get_parameter('rate') == 50.0 and seen[0].name == 'rate'
 
 

@@ -53,6 +53,8 @@ class Executor:
         self._contexts: list[InProcessContext] = []
         self._shutdown = False
         self.bus = TopicBus(self)
+        #: Resolved service name -> server, shared by every context of this executor.
+        self.bus_services: dict[str, Any] = {}
         self.callback_errors: list[tuple[str, BaseException]] = []
 
     # --- clock -------------------------------------------------------------------------------
@@ -91,6 +93,14 @@ class Executor:
     def add_tap(self, tap: Tap) -> None:
         """Call ``tap(topic, msg_type, msg, stamp_ns)`` for every message delivered (recording)."""
         self.bus.taps.append(tap)
+
+    def subscription_count(self, topic: str) -> int:
+        """Active subscriptions on a resolved topic (a player decodes only topics someone reads)."""
+        return sum(1 for sub in self.bus.subscriptions.get(topic, ()) if sub.active)
+
+    def topic_names_and_types(self) -> list[tuple[str, str]]:
+        """Every topic the graph has seen, with its type (``ros2 topic list -t``)."""
+        return sorted(self.bus.types.items())
 
     def inject(self, topic: str, msg_type: str, msg: Any, stamp_ns: int) -> None:
         """Deliver ``msg`` on ``topic`` at ``stamp_ns`` as if a publisher outside the graph sent it."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import collections
 import itertools
 import logging
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from vt_msgs_py.errors import ConfigError
@@ -25,6 +25,7 @@ from vt_runtime.context import (
     QoS,
     SetParametersResult,
 )
+from vt_runtime.names import RemapSpec, remap_node, remap_rules, resolve_name
 from vt_runtime.node_logger import NodeLogger
 from vt_runtime.params import check_value
 
@@ -32,25 +33,6 @@ if TYPE_CHECKING:
     from vt_runtime.executor import Executor
 
 _LOG = logging.getLogger('vt.executor')
-
-
-def _resolve(name: str, namespace: str, node_name: str, remappings: dict[str, str]) -> str:
-    try:
-        from vt_runtime.names import resolve_name
-    except ImportError:  # names.py is optional for the executor's core
-        return _simple_resolve(name, namespace, node_name, remappings)
-    return resolve_name(name, namespace, node_name, remappings)
-
-
-def _simple_resolve(name: str, namespace: str, node_name: str, remappings: dict[str, str]) -> str:
-    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
-    if name.startswith('~'):
-        full = f'{ns}/{node_name}{name[1:]}'
-    elif name.startswith('/'):
-        full = name
-    else:
-        full = f'{ns}/{name}'
-    return remappings.get(full, full)
 
 
 class _Subscription:
@@ -183,12 +165,13 @@ class InProcessContext:
     _ids = itertools.count()
 
     def __init__(self, executor: Executor, name: str, namespace: str, overrides: dict[str, Any],
-                 remappings: dict[str, str] | Iterable[str] | None) -> None:
+                 remappings: RemapSpec | None) -> None:
         self.executor = executor
-        self._name = name
-        self._namespace = '/' + namespace.strip('/') if namespace.strip('/') else '/'
+        # Rules are kept as given and resolved per name, exactly as rcl does (node-specific
+        # rules, ``~`` and ``{node}`` on either side, ``__ns``/``__node`` renaming the node).
+        self._remap = remap_rules(remappings)
+        self._name, self._namespace = remap_node(name, namespace or '/', self._remap)
         self._overrides = overrides
-        self._remap = self._parse_remappings(remappings)
         self._params: dict[str, Any] = {}
         self._descriptors: dict[str, tuple[ParameterDescriptor, type]] = {}
         self._param_callbacks: list[Callable[[list[Parameter]], SetParametersResult]] = []
@@ -196,18 +179,6 @@ class InProcessContext:
         self._timers: list[_Timer] = []
         self._subscriptions: list[_Subscription] = []
         self.destroyed = False
-        if not hasattr(executor, 'bus_services'):
-            executor.bus_services = {}
-
-    def _parse_remappings(self, remappings: dict[str, str] | Iterable[str] | None) -> dict[str, str]:
-        pairs: dict[str, str] = {}
-        if remappings is None:
-            return pairs
-        items = remappings.items() if isinstance(remappings, dict) else (r.split(':=', 1) for r in remappings)
-        for src, dst in items:
-            pairs[_simple_resolve(src, self._namespace, self._name, {})] = _simple_resolve(
-                dst, self._namespace, self._name, {})
-        return pairs
 
     # --- identity, clock, logging ----------------------------------------------------------------
     @property
@@ -229,7 +200,10 @@ class InProcessContext:
         return self.executor.now_ns()
 
     def resolve_topic_name(self, topic: str) -> str:
-        return _resolve(topic, self._namespace, self._name, self._remap)
+        return resolve_name(topic, self._namespace, self._name, self._remap)
+
+    def resolve_service_name(self, service: str) -> str:
+        return resolve_name(service, self._namespace, self._name, self._remap, kind='service')
 
     # --- parameters ----------------------------------------------------------------------------
     def declare_parameter(self, name: str, value: Any, descriptor: ParameterDescriptor) -> Any:
@@ -238,7 +212,10 @@ class InProcessContext:
         chosen = self._overrides.get(name, value)
         expected = type(value) if value is not None else object
         if expected is float and isinstance(chosen, int) and not isinstance(chosen, bool):
-            chosen = float(chosen)
+            # rclpy (Jazzy) refuses an integer for a double parameter, so a params file that
+            # writes ``alpha: 1`` fails on the robot: fail here too, with the fix in the message.
+            raise ConfigError(f'node {self._name!r} parameters', name,
+                              f'{chosen!r} is an integer but the parameter is a double: write {float(chosen)!r}')
         self._descriptors[name] = (descriptor, expected)
         self._params[name] = chosen
         return chosen
@@ -261,8 +238,6 @@ class InProcessContext:
             descriptor, expected = self._descriptors[name]
             if descriptor.read_only:
                 return SetParametersResult(False, f'parameter {name!r} is read-only')
-            if expected is float and isinstance(value, int) and not isinstance(value, bool):
-                value = float(value)
             reason = check_value(name, value, descriptor, expected if expected in (int, float, str, bool) else None)
             if reason:
                 return SetParametersResult(False, reason)
@@ -302,7 +277,7 @@ class InProcessContext:
 
     # --- services, timers, threads -------------------------------------------------------------
     def create_service(self, srv_type: str, srv_name: str, callback: Callable[..., Any]) -> _Service:
-        resolved = self.resolve_topic_name(srv_name)
+        resolved = self.resolve_service_name(srv_name)
         services = self.executor.bus_services
         if resolved in services:
             raise ConfigError(resolved, 'service', f'already served by node {services[resolved].ctx.name!r}')
@@ -311,7 +286,7 @@ class InProcessContext:
         return service
 
     def create_client(self, srv_type: str, srv_name: str) -> _Client:
-        return _Client(self, srv_type, self.resolve_topic_name(srv_name))
+        return _Client(self, srv_type, self.resolve_service_name(srv_name))
 
     def create_timer(self, period_s: float, callback: Callable[[], Any]) -> _Timer:
         timer = _Timer(self, period_s, callback)

@@ -117,7 +117,7 @@ def _check_type(name: str, value: Any, expected: Any) -> str | None:
     if expected is Any:
         return None
     if expected is float and isinstance(value, int) and not isinstance(value, bool):
-        return None  # ROS YAML often writes 1 for 1.0; rclpy coerces too when dynamic typing is off
+        return f'{name}: expected float, got int {value!r} (rclpy refuses integers for doubles: write {float(value)!r})'
     if expected is bool and not isinstance(value, bool):
         return f'{name}: expected bool, got {type(value).__name__} {value!r}'
     if expected in (int, float, str) and (not isinstance(value, expected) or isinstance(value, bool)):
@@ -136,8 +136,6 @@ def declare_params(ctx: NodeContext, cls: type[T]) -> T:
         descriptor = descriptor_for(cls, field)
         default = field.default if field.default is not dataclasses.MISSING else field.default_factory()  # type: ignore[misc]
         value = ctx.declare_parameter(field.name, default, descriptor)
-        if hints[field.name] is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
         reason = check_value(field.name, value, descriptor, hints[field.name])
         if reason:
             raise ConfigError(f'node {ctx.name!r} parameters', field.name, reason.split(': ', 1)[1])

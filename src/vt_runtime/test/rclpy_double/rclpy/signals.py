@@ -1,0 +1,10 @@
+"""rclpy/rclpy/signals.py: SignalHandlerOptions (NO, SIGINT, SIGTERM, ALL)."""
+
+import enum
+
+
+class SignalHandlerOptions(enum.Enum):
+    NO = 0
+    SIGINT = 1
+    SIGTERM = 2
+    ALL = 3

@@ -1,0 +1,140 @@
+"""Params files read as rcl_yaml_param_parser + rclpy's override lookup read them (real files on disk)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from vt_msgs_py.errors import ConfigError
+from vt_runtime.param_files import (
+    load_params_file,
+    matches,
+    params_for_node,
+    parse_param_value,
+    parse_params_text,
+    read_params_file,
+)
+
+FILE = """\
+/**:
+  ros__parameters:
+    use_sim_time: false
+    alpha: 0.5
+cam:
+  overlay:
+    ros__parameters:
+      alpha: 0.8
+      camera:
+        fps: 15
+        names: [external, wrist]
+/cam/*:
+  ros__parameters:
+    depth: 3
+overlay:
+  ros__parameters:
+    alpha: 0.1
+    variant: avg_arrow
+"""
+
+
+@pytest.fixture
+def params_file(tmp_path: Path) -> Path:
+    path = tmp_path / 'params.yaml'
+    path.write_text(FILE)
+    return path
+
+
+def test_entries_keep_file_order_and_flatten_nested_names(params_file: Path) -> None:
+    entries = read_params_file(params_file)
+    assert [pattern for pattern, _ in entries] == ['/**', '/cam/overlay', '/cam/*', '/overlay']
+    assert entries[1][1] == {'alpha': 0.8, 'camera.fps': 15, 'camera.names': ['external', 'wrist']}
+
+
+def test_node_lookup_merges_matching_entries_later_winning(params_file: Path) -> None:
+    assert load_params_file(params_file, '/cam/overlay') == {
+        'use_sim_time': False, 'alpha': 0.8, 'camera.fps': 15, 'camera.names': ['external', 'wrist'], 'depth': 3,
+    }
+    assert load_params_file(params_file, '/overlay') == {'use_sim_time': False, 'alpha': 0.1, 'variant': 'avg_arrow'}
+    assert load_params_file(params_file, '/elsewhere/deep/node') == {'use_sim_time': False, 'alpha': 0.5}
+
+
+@pytest.mark.parametrize(
+    ('pattern', 'fqn', 'expected'),
+    [
+        ('/**', '/a', True),
+        ('/**', '/a/b/c', True),
+        ('/*', '/a', True),
+        ('/*', '/a/b', False),
+        ('/ns/*', '/ns/node', True),
+        ('/ns/*', '/ns/sub/node', False),
+        ('/ns/**', '/ns/sub/node', True),
+        ('/**/overlay', '/cam/overlay', True),
+        ('/**/overlay', '/overlay', True),
+        ('/*/overlay', '/overlay', False),
+        ('overlay', '/overlay', True),
+        ('overlay', '/cam/overlay', False),
+        ('/cam/overlay', '/cam/overlay', True),
+    ],
+)
+def test_wildcards_follow_rclpys_regex_rewrite(pattern: str, fqn: str, expected: bool) -> None:
+    assert matches(pattern, fqn) is expected
+
+
+def test_later_files_override_earlier_ones(tmp_path: Path) -> None:
+    first = parse_params_text('/**:\n  ros__parameters:\n    a: 1\n    b: 1\n', 'first.yaml')
+    second = parse_params_text('node:\n  ros__parameters:\n    b: 2\n', 'second.yaml')
+    assert params_for_node([*first, *second], '/node') == {'a': 1, 'b': 2}
+
+
+def test_value_types_are_kept() -> None:
+    (entry,) = parse_params_text(
+        'n:\n  ros__parameters:\n    b: true\n    i: 3\n    f: 3.0\n    s: "3"\n    l: [1.0, 2.5]\n', 'v.yaml'
+    )
+    values = entry[1]
+    assert values == {'b': True, 'i': 3, 'f': 3.0, 's': '3', 'l': [1.0, 2.5]}
+    assert type(values['i']) is int and type(values['f']) is float and type(values['s']) is str
+
+
+@pytest.mark.parametrize(
+    ('text', 'where', 'problem'),
+    [
+        ('alpha: 1\n', 'bad.yaml:1: alpha', 'expected a node name'),
+        ('n:\n  ros__parameters:\n    x: []\n', 'bad.yaml:3: /n.ros__parameters.x', 'empty list'),
+        ('n:\n  ros__parameters:\n    x: [1, 2.0]\n', 'bad.yaml:3: /n.ros__parameters.x', 'one type'),
+        ('n:\n  ros__parameters:\n    x:\n', 'bad.yaml:3: /n.ros__parameters.x', 'has no value'),
+        ('n:\n  ros__parameters:\n    x: [[1]]\n', 'bad.yaml:3: /n.ros__parameters.x[0]', 'no nesting'),
+        ('ros__parameters: {}\n', 'bad.yaml:1: ros__parameters', 'must sit under a node name'),
+        ('- 1\n', 'bad.yaml', 'mapping of node names'),
+        ('n:\n  ros__parameters:\n    x: [\n', 'bad.yaml:4', 'not valid YAML'),
+        ('bad-name:\n  ros__parameters: {}\n', 'bad.yaml:1: bad-name', 'not a valid node name'),
+        ('n:\n  ros__parameters: 3\n', 'bad.yaml:2: /n.ros__parameters', 'must be a mapping'),
+    ],
+)
+def test_errors_name_file_line_and_key(text: str, where: str, problem: str) -> None:
+    with pytest.raises(ConfigError) as excinfo:
+        parse_params_text(text, 'bad.yaml')
+    message = str(excinfo.value)
+    assert message.startswith(where), message
+    assert problem in message
+
+
+def test_missing_file_is_a_config_error(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match='missing.yaml: cannot read parameters file'):
+        load_params_file(tmp_path / 'missing.yaml', '/n')
+
+
+def test_empty_file_and_empty_parameter_block() -> None:
+    assert parse_params_text('', 'e.yaml') == []
+    assert parse_params_text('n:\n  ros__parameters:\n', 'e.yaml') == [('/n', {})]
+
+
+def test_command_line_values_parse_as_yaml() -> None:
+    assert parse_param_value('0.5') == 0.5
+    assert parse_param_value('3') == 3
+    assert parse_param_value('true') is True
+    assert parse_param_value('avg_arrow') == 'avg_arrow'
+    assert parse_param_value('"3"') == '3'
+    assert parse_param_value('[1, 2]') == [1, 2]
+    with pytest.raises(ConfigError, match='one type'):
+        parse_param_value('[1, a]', '--param', 'n.x')

@@ -1,0 +1,1 @@
+"""Command-line tools of vt_runtime (one module per verb)."""

@@ -1,0 +1,154 @@
+"""``vt-graph run``: run a graph file in-process, optionally replaying and recording a bag.
+
+    vt-graph run config/graph/replay_sample.yaml --bag data/sample --record out/replay_1
+    vt-graph run config/graph/sim_demo.yaml --duration 20 --param overlay.alpha:=0.5
+
+With ``--bag`` the graph runs on the bag's clock as fast as it can (unless the graph or
+``--realtime`` asks for the wall clock); ``--record`` writes every topic to a new rosbag2
+folder. :func:`run_graph` is the library form the demo also uses.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from vt_msgs_py.bag import bag_info
+from vt_msgs_py.errors import ConfigError, VtError
+from vt_runtime.executor import Executor
+from vt_runtime.graph import Graph, load_graph, parse_param_overrides
+from vt_runtime.player import Player
+from vt_runtime.recorder import Recorder
+
+_LOG = logging.getLogger('vt.graph')
+_STEP_S = 0.1
+
+
+class GraphRuntimeError(VtError):
+    """The graph started but failed while running (exit code 1, not 2)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """What ``vt-graph run`` was asked to do."""
+
+    # the graph file
+    graph: Path
+    # a rosbag2 folder or .mcap to replay into the graph
+    bag: Path | None = None
+    # a new rosbag2 folder receiving every topic
+    record: Path | None = None
+    # seconds to run (of the executor's clock); None: until the bag ends (or Ctrl-C in real time)
+    duration_s: float | None = None
+    # NODE.PARAMETER:=VALUE overrides, applied after the graph's parameters
+    params: tuple[str, ...] = ()
+    # True/False forces the clock; None: real time only if the graph asks for it
+    realtime: bool | None = None
+    # draw a progress bar on a terminal
+    progress: bool = True
+
+
+@dataclasses.dataclass
+class RunResult:
+    """What happened, for the CLI summary and the demo."""
+
+    graph: Graph
+    realtime: bool
+    nodes: dict[str, Any]
+    delivered: dict[str, int]
+    callback_errors: list[tuple[str, BaseException]]
+    start_ns: int
+    end_ns: int
+    wall_s: float
+    interrupted: bool = False
+    player: Player | None = None
+    recorder: Recorder | None = None
+
+    @property
+    def exit_code(self) -> int:
+        """0, or 1 when a callback failed while running (the graph survived it, the run did not pass)."""
+        return 1 if self.callback_errors else 0
+
+
+def _check(config: RunConfig) -> None:
+    if config.duration_s is not None and not config.duration_s > 0:
+        raise ConfigError('--duration', '', f'{config.duration_s!r} s is not positive')
+    if config.record is not None and config.record.exists() and any(config.record.iterdir()):
+        raise ConfigError('--record', '', f'{config.record} exists and is not empty; record to a new folder')
+
+
+def run_graph(config: RunConfig) -> RunResult:
+    """Build the graph on a fresh executor, run it, and shut everything down.
+
+    :raises ConfigError: bad graph, parameters or arguments (before anything runs).
+    :raises BagError: the bag cannot be read or the recording cannot be created.
+    """
+    _check(config)
+    graph = load_graph(config.graph)
+    overrides = parse_param_overrides(list(config.params), graph)
+    realtime = graph.needs_realtime if config.realtime is None else config.realtime
+    info = bag_info(config.bag) if config.bag is not None else None
+    if info is None and config.duration_s is None and not realtime:
+        raise ConfigError('--duration', '', 'without --bag a graph on the simulated clock needs --duration '
+                          '(its timers would run forever)')
+    executor = Executor(realtime=realtime, start_ns=info.start_ns if info is not None and not realtime else 0)
+    recorder = Recorder(executor, config.record) if config.record is not None else None
+    nodes: dict[str, Any] = {}
+    player: Player | None = None
+    wall_start = time.monotonic()
+    start_ns = executor.now_ns()
+    interrupted = False
+    try:
+        for index, spec in enumerate(graph.nodes):
+            node_class = spec.load_class()
+            parameters = spec.resolved_parameters(overrides.get(index))
+            _LOG.info('starting %s (%s/%s)', spec.fully_qualified_name, spec.package, spec.executable)
+            nodes[spec.fully_qualified_name] = executor.spawn(
+                node_class, spec.name, spec.namespace, parameters, spec.remap_rules())
+        if config.bag is not None:
+            player = Player(executor, config.bag, recorder=recorder)
+            player.start()
+        try:
+            _spin(executor, config, player)
+        except KeyboardInterrupt:
+            interrupted = True
+            _LOG.warning('interrupted: shutting the graph down')
+        except VtError as exc:
+            raise GraphRuntimeError(f'{graph.path.name}: failed at {executor.now_ns()} ns: {exc}') from exc
+    finally:
+        end_ns = executor.now_ns()
+        executor.shutdown()
+        if recorder is not None:
+            recorder.finish()
+    return RunResult(
+        graph=graph, realtime=realtime, nodes=nodes, delivered=dict(executor.bus.delivered),
+        callback_errors=list(executor.callback_errors), start_ns=start_ns, end_ns=end_ns,
+        wall_s=time.monotonic() - wall_start, interrupted=interrupted, player=player, recorder=recorder,
+    )
+
+
+def _spin(executor: Executor, config: RunConfig, player: Player | None) -> None:
+    begin = executor.now_ns()
+    if config.duration_s is not None:
+        end: int | None = begin + int(config.duration_s * 1e9)
+    elif player is not None:
+        end = player.end_ns + int(_STEP_S * 1e9) if not executor.realtime else None
+    else:
+        end = None  # real time without a bag: until Ctrl-C
+    total = None if end is None else (end - begin) / 1e9
+    with tqdm(total=total, unit='s', desc='graph', disable=None if config.progress else True,
+              bar_format='{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]') as bar:
+        while True:
+            if end is not None and executor.now_ns() >= end:
+                break
+            if end is None and player is not None and player.done:
+                break
+            step = _STEP_S if end is None else min(_STEP_S, (end - executor.now_ns()) / 1e9)
+            before = executor.now_ns()
+            executor.spin_for(step)
+            bar.update((executor.now_ns() - before) / 1e9)

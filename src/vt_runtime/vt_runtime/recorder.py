@@ -1,0 +1,151 @@
+"""Record every topic of an in-process graph into a rosbag2 folder (what ``ros2 bag record -a`` does).
+
+The recorder is an executor tap: it sees each message when it is delivered, at its stamp on
+the executor's clock, so the bag's log times are the replay's clock (the source bag's clock
+when replaying, the wall clock in real time). Messages that a :class:`~vt_runtime.player.Player`
+injects unchanged are written from their original CDR bytes (no re-serialization), and topics
+nobody subscribes to are copied raw without ever being decoded.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from rosbags.interfaces import Qos
+
+from vt_msgs_py.bag import BagWriter, make_qos
+from vt_msgs_py.errors import VtError
+from vt_runtime.context import Durability, QoS, Reliability
+
+_LOG = logging.getLogger('vt.recorder')
+_FLUSH_PERIOD_NS = 1_000_000_000
+
+
+def to_bag_qos(qos: QoS) -> Qos:
+    """Our QoS as the offered profile rosbag2 stores in ``metadata.yaml``."""
+    return make_qos(
+        reliability='reliable' if qos.reliability is Reliability.RELIABLE else 'best_effort',
+        durability='transient_local' if qos.durability is Durability.TRANSIENT_LOCAL else 'volatile',
+        depth=qos.depth,
+    )
+
+
+def offered_qos(executor: Any, topic: str) -> tuple[Qos, ...]:
+    """The QoS profiles offered by the in-process publishers of ``topic`` (empty if none)."""
+    publishers = getattr(getattr(executor, 'bus', None), 'publishers', {}).get(topic, ())
+    profiles: list[Qos] = []
+    for publisher in publishers:
+        qos = getattr(publisher, 'qos', None)
+        if isinstance(qos, QoS):
+            bag_qos = to_bag_qos(qos)
+            if bag_qos not in profiles:
+                profiles.append(bag_qos)
+    return tuple(profiles)
+
+
+class Recorder:
+    """Write what an executor delivers to a new rosbag2 folder.
+
+    :param executor: the in-process executor (``add_tap`` is used).
+    :param folder: the bag folder to create (must not exist or be empty).
+    :param topics: record only these topics (``None``: all).
+    :param exclude: never record these topics.
+    :param writer_options: passed to :class:`~vt_msgs_py.bag.BagWriter` (chunk size, compression...).
+    :raises BagError: if the folder cannot be created.
+    """
+
+    def __init__(self, executor: Any, folder: str | os.PathLike[str], *, topics: Iterable[str] | None = None,
+                 exclude: Iterable[str] = (), **writer_options: Any) -> None:
+        self.folder = Path(folder)
+        self._writer = BagWriter(self.folder, **writer_options)
+        self._writer.open()
+        self._executor = executor
+        self._only = frozenset(topics) if topics is not None else None
+        self._exclude = frozenset(exclude)
+        self._declared: set[str] = set()
+        self._raw: dict[int, tuple[Any, bytes]] = {}
+        self._lock = threading.Lock()
+        self._finished = False
+        self.errors = 0
+        executor.add_tap(self._on_message)
+        if getattr(executor, 'realtime', False):
+            # on the wall clock a quiet graph must not hold data unwritten: flush every second
+            executor.schedule(executor.now_ns() + _FLUSH_PERIOD_NS, self._periodic_flush)
+
+    def _periodic_flush(self) -> None:
+        with self._lock:
+            if self._finished:
+                return
+            self._writer.flush()
+        self._executor.schedule(self._executor.now_ns() + _FLUSH_PERIOD_NS, self._periodic_flush)
+
+    def wants(self, topic: str) -> bool:
+        return topic not in self._exclude and (self._only is None or topic in self._only)
+
+    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None) -> None:
+        """Register a topic before its first message (e.g. with the source bag's offered QoS)."""
+        with self._lock:
+            if topic in self._declared or self._finished:
+                return
+            profiles = tuple(qos or ()) or offered_qos(self._executor, topic) or None
+            self._writer.add_topic(topic, msgtype, profiles)
+            self._declared.add(topic)
+
+    def note_raw(self, msg: Any, data: bytes) -> None:
+        """``msg`` was decoded from ``data``: when it is delivered, write ``data`` itself."""
+        with self._lock:
+            self._raw[id(msg)] = (msg, data)
+
+    def write_raw(self, topic: str, msgtype: str, data: bytes, stamp_ns: int) -> None:
+        """Write already serialized CDR (a topic nobody in the graph decodes)."""
+        if not self.wants(topic):
+            return
+        self.declare(topic, msgtype)
+        with self._lock:
+            if not self._finished:
+                self._writer.write_raw(topic, msgtype, data, stamp_ns)
+
+    def _on_message(self, topic: str, msg_type: str, msg: Any, stamp_ns: int) -> None:
+        with self._lock:
+            raw = self._raw.pop(id(msg), None)
+        if not self.wants(topic):
+            return
+        self.declare(topic, msg_type)
+        try:
+            with self._lock:
+                if self._finished:
+                    return
+                if raw is not None and raw[0] is msg:
+                    self._writer.write_raw(topic, msg_type, raw[1], stamp_ns)
+                else:
+                    self._writer.write(topic, msg, stamp_ns, msgtype=msg_type)
+        except VtError as exc:
+            self.errors += 1
+            _LOG.error('cannot record a %s on %s: %s', msg_type, topic, exc)
+
+    @property
+    def message_count(self) -> int:
+        return self._writer.message_count
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        self._writer.set_custom_data(key, value)
+
+    def finish(self) -> None:
+        """Close the bag (writes ``metadata.yaml``); later messages are ignored. Idempotent."""
+        with self._lock:
+            if self._finished:
+                return
+            self._finished = True
+            self._raw.clear()
+        self._writer.finish()
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.finish()
