@@ -8,6 +8,8 @@ find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TaxelArray.msg"
+  "srv/StartEpisode.srv"
+  "srv/ScoreTrial.srv"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

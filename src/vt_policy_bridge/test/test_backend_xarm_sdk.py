@@ -1,0 +1,265 @@
+"""The SDK backend's exact command sequence, checked against a recording double of ``XArmAPI``
+(the robot SDK is the one thing we may fake): setup, servo streaming with interpolation, mode 7,
+the gripper, error codes, the e-stop."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from vt_policy_bridge.actions import Pose
+from vt_policy_bridge.backends.base import BackendOptions
+from vt_policy_bridge.backends.xarm_sdk import XArmSdkBackend
+from vt_policy_bridge.errors import BackendError, NotConnectedError
+from vt_policy_bridge.kinematics import DEFAULT_ARM_JOINTS
+from vt_policy_bridge.rotations import rotvec_to_matrix
+
+START_MM_AA = [400.0, 0.0, 300.0, math.pi, 0.0, 0.0]
+
+
+class RecordingXArmAPI:
+    """Records every call as (name, args, kwargs); answers like the SDK (code, value) with is_radian=True."""
+
+    def __init__(self, ip: str) -> None:
+        self.ip = ip
+        self.connected = True
+        self.calls: list[tuple[str, tuple, dict]] = []
+        self.fail: dict[str, int] = {}
+
+    def _record(self, name, *args, **kwargs):
+        self.calls.append((name, args, kwargs))
+        return self.fail.get(name, 0)
+
+    def clean_warn(self): return self._record('clean_warn')
+    def clean_error(self): return self._record('clean_error')
+    def motion_enable(self, enable=True, servo_id=None): return self._record('motion_enable', enable=enable)
+    def set_mode(self, mode=0, detection_param=0): return self._record('set_mode', mode)
+    def set_state(self, state=0): return self._record('set_state', state=state)
+    def set_gripper_mode(self, mode, **kw): return self._record('set_gripper_mode', mode)
+    def set_gripper_enable(self, enable, **kw): return self._record('set_gripper_enable', enable)
+    def set_gripper_speed(self, speed, **kw): return self._record('set_gripper_speed', speed)
+
+    def set_gripper_position(self, pos, wait=False, speed=None, auto_enable=False, timeout=None, **kw):
+        return self._record('set_gripper_position', pos, wait=wait)
+
+    def set_servo_cartesian_aa(self, axis_angle_pose, speed=None, mvacc=None, is_radian=None, **kw):
+        return self._record('set_servo_cartesian_aa', [round(v, 6) for v in axis_angle_pose], is_radian=is_radian)
+
+    def set_position_aa(self, axis_angle_pose, speed=None, mvacc=None, mvtime=None, is_radian=None, wait=False, **kw):
+        return self._record('set_position_aa', [round(v, 6) for v in axis_angle_pose], speed=round(speed, 6),
+                            mvacc=mvacc, is_radian=is_radian, wait=wait)
+
+    def get_position_aa(self, is_radian=None):
+        return self._record('get_position_aa', is_radian=is_radian), list(START_MM_AA)
+
+    def get_servo_angle(self, servo_id=None, is_radian=None, is_real=False):
+        return self._record('get_servo_angle', is_radian=is_radian), [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
+
+    def get_gripper_position(self, **kw):
+        return self._record('get_gripper_position'), 212.5
+
+    def emergency_stop(self):
+        self.calls.append(('emergency_stop', (), {}))
+
+    def disconnect(self):
+        self.calls.append(('disconnect', (), {}))
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def make(mode: int = 1, thread: bool = False, rate: float = 200.0):
+    apis: list[RecordingXArmAPI] = []
+    clock = Clock()
+
+    def factory(ip: str) -> RecordingXArmAPI:
+        apis.append(RecordingXArmAPI(ip))
+        return apis[-1]
+
+    settings = {'ip': '192.168.1.185', 'mode': mode, 'api_factory': factory, 'stream_thread': thread,
+                'servo_rate_hz': rate}
+    if not thread:
+        settings['clock'] = clock
+    backend = XArmSdkBackend(BackendOptions(clock_ns=lambda: 7, arm_joints=DEFAULT_ARM_JOINTS, period_s=0.1,
+                                            settings=settings))
+    return backend, apis, clock
+
+
+def names(api, start=0):
+    return [c[0] for c in api.calls[start:]]
+
+
+def test_connect_sequence_in_servo_mode():
+    backend, apis, _ = make()
+    backend.connect()
+    api = apis[0]
+    assert api.ip == '192.168.1.185'
+    assert api.calls == [
+        ('clean_warn', (), {}), ('clean_error', (), {}), ('motion_enable', (), {'enable': True}),
+        ('set_mode', (1,), {}), ('set_state', (), {'state': 0}),
+        ('set_gripper_mode', (0,), {}), ('set_gripper_enable', (True,), {}), ('set_gripper_speed', (2000.0,), {}),
+        ('get_position_aa', (), {'is_radian': True}),
+    ]
+
+
+def test_targets_are_interpolated_over_one_period_and_streamed():
+    backend, apis, clock = make()
+    backend.connect()
+    api = apis[0]
+    start = len(api.calls)
+    target = Pose(np.array([0.41, 0.0, 0.29]), rotvec_to_matrix([math.pi, 0, 0]))
+    backend.send_pose_target(target)
+    sent = []
+    for _ in range(5):  # the streamer's ticks, 5 ms apart at 200 Hz... over 20 ms
+        backend.streamer.step()
+        sent.append(api.calls[-1])
+        clock.t += 0.025
+    assert names(api, start) == ['set_servo_cartesian_aa'] * 5
+    xs = [call[1][0][0] for call in sent]
+    zs = [call[1][0][2] for call in sent]
+    assert xs == pytest.approx([400.0, 402.5, 405.0, 407.5, 410.0])   # millimetres, linear in time
+    assert zs == pytest.approx([300.0, 297.5, 295.0, 292.5, 290.0])
+    assert all(call[2] == {'is_radian': True} for call in sent)
+    assert sent[-1][1][0][3:] == pytest.approx([math.pi, 0, 0], abs=1e-6)
+    clock.t += 0.5
+    backend.streamer.step()
+    assert api.calls[-1][1][0][:3] == pytest.approx([410.0, 0.0, 290.0])  # and then it stays at the target
+
+
+def test_a_new_target_ramps_from_the_current_setpoint_not_the_old_target():
+    backend, apis, clock = make()
+    backend.connect()
+    backend.send_pose_target(Pose(np.array([0.42, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
+    clock.t += 0.05  # halfway to 420 mm
+    backend.send_pose_target(Pose(np.array([0.42, 0.02, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
+    backend.streamer.step()
+    assert apis[0].calls[-1][1][0][:2] == pytest.approx([410.0, 0.0])
+
+
+def test_rotation_is_interpolated_geodesically():
+    backend, apis, clock = make()
+    backend.connect()
+    target = Pose(np.array([0.4, 0.0, 0.3]), rotvec_to_matrix([0, 0, 0.2]) @ rotvec_to_matrix([math.pi, 0, 0]))
+    backend.send_pose_target(target)
+    clock.t += 0.05
+    backend.streamer.step()
+    sent = np.array(apis[0].calls[-1][1][0][3:])
+    halfway = rotvec_to_matrix([0, 0, 0.1]) @ rotvec_to_matrix([math.pi, 0, 0])
+    np.testing.assert_allclose(rotvec_to_matrix(sent), halfway, atol=1e-5)
+
+
+def test_hold_freezes_the_setpoint():
+    backend, apis, clock = make()
+    backend.connect()
+    backend.send_pose_target(Pose(np.array([0.42, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
+    clock.t += 0.05
+    backend.hold()
+    for _ in range(3):
+        clock.t += 0.05
+        backend.streamer.step()
+        assert apis[0].calls[-1][1][0][0] == pytest.approx(410.0)
+
+
+def test_streaming_thread_runs_at_the_configured_rate():
+    backend, apis, _ = make(thread=True, rate=200.0)
+    backend.connect()
+    try:
+        backend.send_pose_target(Pose(np.array([0.41, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
+        time.sleep(0.5)
+    finally:
+        backend.disconnect()
+    count = names(apis[0]).count('set_servo_cartesian_aa')
+    assert count >= 50  # >= 100 Hz over 0.5 s, allowing for a loaded CI machine
+    assert backend.streamer.stats.max_gap_s < 0.05
+    assert names(apis[0])[-3:] == ['set_mode', 'set_state', 'disconnect']
+    assert apis[0].calls[-3] == ('set_mode', (0,), {})
+
+
+def test_servo_rate_below_100_hz_is_refused():
+    with pytest.raises(ValueError, match='>= 100 Hz'):
+        make(rate=50.0)
+
+
+def test_mode_7_sends_one_online_planned_target_per_step():
+    backend, apis, _ = make(mode=7)
+    backend.connect()
+    api = apis[0]
+    assert ('set_mode', (7,), {}) in api.calls
+    backend.send_pose_target(Pose(np.array([0.41, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
+    backend.send_pose_target(Pose(np.array([0.42, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
+    planned = [c for c in api.calls if c[0] == 'set_position_aa']
+    assert planned[0][1][0][:3] == pytest.approx([410.0, 0.0, 300.0])
+    assert planned[1][2] == {'speed': pytest.approx(100.0), 'mvacc': 1000.0, 'is_radian': True, 'wait': False}
+    assert 'set_servo_cartesian_aa' not in names(api)
+
+
+def test_gripper_closure_maps_to_pulses_850_open():
+    backend, apis, _ = make()
+    backend.connect()
+    backend.send_gripper(1.0)
+    backend.send_gripper(0.0)
+    backend.send_gripper(0.25)
+    assert [c[1][0] for c in apis[0].calls if c[0] == 'set_gripper_position'] == [0.0, 850.0, 637.5]
+
+
+def test_read_state_reports_arm_gripper_and_pose():
+    backend, _, _ = make()
+    backend.connect()
+    state = backend.read_state()
+    assert state.joint_names == (*DEFAULT_ARM_JOINTS, 'drive_joint')
+    np.testing.assert_allclose(state.joint_positions[:7], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7])
+    assert state.gripper_closure == pytest.approx(0.75)  # 212.5 of 850 pulses: 3/4 closed
+    assert state.joint_positions[7] == pytest.approx(0.75 * 0.85)
+    np.testing.assert_allclose(state.ee_pose.position, [0.4, 0.0, 0.3])
+
+
+def test_setup_error_code_names_the_call():
+    backend, apis, _ = make()
+
+    def failing(ip):
+        api = RecordingXArmAPI(ip)
+        api.fail['set_mode'] = 9
+        apis.append(api)
+        return api
+
+    backend._factory = failing
+    with pytest.raises(BackendError, match=r'set_mode\(\) returned code 9'):
+        backend.connect()
+
+
+def test_failing_setpoints_are_counted_not_raised():
+    backend, apis, _ = make()
+    backend.connect()
+    apis[0].fail['set_servo_cartesian_aa'] = 1
+    assert backend.streamer.step() is None
+    assert backend.streamer.stats.send_errors == 1 and 'code 1' in backend.streamer.stats.last_error
+
+
+def test_estop_then_clear_stop():
+    backend, apis, _ = make()
+    backend.connect()
+    api = apis[0]
+    backend.stop()
+    assert api.calls[-1][0] == 'emergency_stop'
+    assert backend.streamer.step() is None  # paused: nothing streams to a stopped arm
+    start = len(api.calls)
+    backend.clear_stop()
+    assert names(api, start) == ['clean_warn', 'clean_error', 'motion_enable', 'set_mode', 'set_state',
+                                 'get_position_aa']
+    assert backend.streamer.step() is not None
+
+
+def test_commands_before_connect_are_refused():
+    backend, _, _ = make()
+    with pytest.raises(NotConnectedError):
+        backend.send_pose_target(Pose(np.zeros(3), np.eye(3)))
+    with pytest.raises(BackendError, match='no robot ip'):
+        XArmSdkBackend(BackendOptions(clock_ns=lambda: 0, arm_joints=DEFAULT_ARM_JOINTS)).connect()

@@ -1,0 +1,143 @@
+"""Every safety rule: refused, clamped or held, counted, and what was actually sent returned."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vt_policy_bridge.actions import Command, Pose
+from vt_policy_bridge.backends.base import BackendOptions
+from vt_policy_bridge.backends.dry_run import HOME_JOINTS, DryRunBackend
+from vt_policy_bridge.errors import BackendError
+from vt_policy_bridge.kinematics import DEFAULT_ARM_JOINTS
+from vt_policy_bridge.rotations import rotation_angle, rotvec_to_matrix
+from vt_policy_bridge.safety import SafetyLayer, SafetyLimits
+
+DOWN = rotvec_to_matrix([np.pi, 0, 0])
+HOME = Pose(np.array([0.4, 0.0, 0.3]), DOWN)
+
+
+@pytest.fixture
+def rig(kinematics):
+    backend = DryRunBackend(BackendOptions(clock_ns=lambda: 0, arm_joints=DEFAULT_ARM_JOINTS, kinematics=kinematics,
+                                           settings={'log_commands': False}))
+    backend.connect()
+    events = []
+    safety = SafetyLayer(backend, SafetyLimits(), kinematics.limits, kinematics, events.append)
+    safety.anchor(HOME, HOME_JOINTS, new_episode=True)
+    return safety, backend, events
+
+
+def pose_command(position, rotation=DOWN, closed=False, raw=None):
+    raw = np.zeros(7) if raw is None else raw
+    return Command(Pose(np.asarray(position, float), rotation), None, closed, raw)
+
+
+def kinds(backend):
+    return [kind for kind, _, _ in backend.commands]
+
+
+def test_a_command_inside_every_limit_is_sent_unchanged(rig):
+    safety, backend, events = rig
+    sent = safety.send(pose_command([0.41, 0.0, 0.29]), HOME_JOINTS, 1)
+    np.testing.assert_allclose(sent.pose.position, [0.41, 0.0, 0.29])
+    assert sent.clamped == () and events == [] and safety.total_interventions == 0
+    assert kinds(backend)[-2:] == ['pose', 'gripper'] and sent.gripper_closure == 0.0
+    # the gripper is only re-sent when it changes
+    again = safety.send(pose_command([0.41, 0.0, 0.28]), HOME_JOINTS, 2)
+    assert again.gripper_closure is None and kinds(backend)[-1] == 'pose'
+
+
+@pytest.mark.parametrize('bad', [np.nan, np.inf, -np.inf])
+def test_non_finite_actions_are_refused_and_the_arm_holds(rig, bad):
+    safety, backend, events = rig
+    raw = np.zeros(7)
+    raw[2] = bad
+    assert safety.send(pose_command([0.4, 0.0, bad], raw=raw), HOME_JOINTS, 5) is None
+    assert safety.counts['non_finite'] == 1 and events[0].reason == 'non_finite' and events[0].stamp_ns == 5
+    assert kinds(backend)[-1] == 'hold' and 'pose' not in kinds(backend)
+
+
+def test_translation_step_is_clamped_to_the_limit(rig):
+    safety, _, events = rig
+    sent = safety.send(pose_command([0.5, 0.0, 0.3]), HOME_JOINTS, 1)  # 100 mm in one step
+    np.testing.assert_allclose(sent.pose.position, [0.43, 0.0, 0.3])
+    assert sent.clamped == ('step_translation',) and safety.counts['step_translation'] == 1
+    assert '100.0 mm step clamped to 30.0 mm' in events[0].detail
+
+
+def test_rotation_step_is_clamped_along_the_geodesic(rig):
+    safety, _, _ = rig
+    target = rotvec_to_matrix([0, 0, 0.6]) @ DOWN
+    sent = safety.send(pose_command([0.4, 0.0, 0.3], target), HOME_JOINTS, 1)
+    assert rotation_angle(sent.pose.rotation @ DOWN.T) == pytest.approx(0.15)
+    np.testing.assert_allclose(sent.pose.rotation, rotvec_to_matrix([0, 0, 0.15]) @ DOWN, atol=1e-9)
+    assert 'step_rotation' in sent.clamped
+
+
+def test_workspace_box_clamps_the_target(rig):
+    safety, _, _ = rig
+    safety.limits = SafetyLimits(workspace_min=(0.15, -0.45, 0.29), max_step_translation_m=1.0)
+    sent = safety.send(pose_command([0.8, 0.5, 0.1]), HOME_JOINTS, 1)
+    np.testing.assert_allclose(sent.pose.position, [0.75, 0.45, 0.29])
+    assert sent.clamped == ('workspace',) and safety.counts['workspace'] == 1
+
+
+def test_pose_step_driving_a_joint_past_its_limit_is_refused(rig, kinematics):
+    safety, backend, events = rig
+    safety.limits = SafetyLimits(workspace_min=(-2, -2, -2), workspace_max=(2, 2, 2), max_step_translation_m=1.0,
+                                 max_step_rotation_rad=3.0)
+    q = dict(HOME_JOINTS, joint4=-0.19198 + 0.08)  # 0.03 rad inside the 0.05 margin band's edge
+    safety.anchor(Pose.from_matrix(kinematics.pose(q)), q)
+    further = Pose.from_matrix(kinematics.pose(dict(q, joint4=q['joint4'] - 0.05)))
+    assert safety.send(Command(further, None, False, np.zeros(7)), q, 1) is None
+    assert safety.counts['joint_limit'] == 1 and events[-1].detail.startswith('joint4 at -0.112 rad would move to')
+    assert kinds(backend)[-1] == 'hold'
+    # moving back towards the middle of the range is allowed
+    back = Pose.from_matrix(kinematics.pose(dict(q, joint4=q['joint4'] + 0.05)))
+    assert safety.send(Command(back, None, False, np.zeros(7)), q, 2) is not None
+    assert safety.counts['joint_limit'] == 1
+
+
+def test_joint_targets_are_clamped_to_limits_and_step(rig):
+    safety, _, events = rig
+    q = dict(HOME_JOINTS, joint4=-0.1)
+    safety.anchor(None, q)
+    target = dict(q, joint2=q['joint2'] + 1.0, joint4=-0.3)
+    sent = safety.send(Command(None, target, False, np.zeros(8)), q, 1)
+    assert sent.joints['joint2'] == pytest.approx(q['joint2'] + 0.25)   # per-step limit
+    assert sent.joints['joint4'] == pytest.approx(-0.19198 + 0.05)      # URDF lower limit plus the margin
+    assert sent.clamped == ('joint_step', 'joint_limit')
+    assert safety.counts == {'joint_step': 1, 'joint_limit': 1}
+    assert sent.joints['joint1'] == q['joint1']
+
+
+def test_stale_observation_and_server_lost_hold_and_are_counted(rig):
+    safety, backend, events = rig
+    safety.hold('stale_observation', 'joint_states 412 ms old, limit 200 ms', 7)
+    safety.hold('server_lost', 'connection refused', 8)
+    assert safety.counts == {'stale_observation': 1, 'server_lost': 1}
+    assert [e.reason for e in events] == ['stale_observation', 'server_lost']
+    assert kinds(backend)[-2:] == ['hold', 'hold']
+
+
+def test_estop_stops_at_once_latches_and_refuses_everything(rig):
+    safety, backend, events = rig
+    safety.estop('operator', 3)
+    assert kinds(backend)[-1] == 'stop' and safety.estopped
+    assert safety.send(pose_command([0.4, 0.0, 0.3]), HOME_JOINTS, 4) is None
+    assert safety.counts['estop'] == 2
+    with pytest.raises(BackendError, match='e-stopped'):
+        backend.send_pose_target(HOME)  # the backend itself refuses too
+    safety.hold('server_lost', 'x', 5)
+    assert kinds(backend)[-1] == 'stop'  # no hold sent to a stopped arm
+    safety.reset_estop()
+    assert not safety.estopped and kinds(backend)[-1] == 'clear_stop'
+    assert safety.send(pose_command([0.4, 0.0, 0.3]), HOME_JOINTS, 6) is not None
+
+
+def test_invalid_limits_are_rejected():
+    with pytest.raises(ValueError, match='workspace_min'):
+        SafetyLimits(workspace_min=(1, 0, 0), workspace_max=(0, 1, 1))
+    with pytest.raises(ValueError, match='max_step_translation_m'):
+        SafetyLimits(max_step_translation_m=0)

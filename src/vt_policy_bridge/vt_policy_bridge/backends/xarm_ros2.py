@@ -1,0 +1,218 @@
+"""xarm_ros2 backend: the xArm through the ``xarm_api`` driver's services.
+
+Pose targets go to ``<ns>/set_servo_cartesian_aa`` (axis-angle, default) or
+``<ns>/set_servo_cartesian`` (roll-pitch-yaw), both ``xarm_msgs/srv/MoveCartesian`` with the
+pose in millimetres and radians; the gripper to ``<ns>/set_gripper_position``
+(``xarm_msgs/srv/GripperMove``, 0 closed .. 850 open). Servo mode executes only the latest
+setpoint, so, as with the SDK backend, targets are interpolated and the service is called at
+``servo_rate_hz`` from a timer on the node's context; a call still pending when the next one is
+due is not stacked (counted as ``skipped``). ``connect()`` puts the arm in mode 1 / state 0 via
+``set_mode``/``set_state`` (and ``motion_enable``); ``stop()`` sends ``set_state(4)``.
+
+The driver publishes the joint states itself (``/xarm/joint_states``, arm and gripper in separate
+messages), so this backend reads them from a subscription and the bridge does not republish.
+
+xarm_ros2 creates ``set_servo_cartesian*`` and ``set_gripper_position`` only when enabled in its
+``xarm_api/config/xarm_user_params.yaml`` (see this package's README).
+
+Settings: ``namespace`` (``/xarm``), ``rotation`` (``axis_angle`` | ``rpy``), ``servo_rate_hz``
+(100), ``joint_states_topic`` (``/xarm/joint_states``).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from vt_msgs_py.convert import stamp_to_ns
+from vt_msgs_py.typestore import new_message, register_service
+from vt_policy_bridge.actions import Pose
+from vt_policy_bridge.backends.base import (
+    GRIPPER_CLOSED_RAD,
+    GRIPPER_JOINT,
+    BackendOptions,
+    RobotBackend,
+    RobotState,
+)
+from vt_policy_bridge.backends.streaming import PoseInterpolator, pose_to_mm_aa
+from vt_policy_bridge.errors import BackendError
+from vt_policy_bridge.rotations import matrix_to_rpy
+
+_LOG = logging.getLogger('vt.policy.xarm_ros2')
+
+#: xarm_msgs service definitions (fields and defaults as in xarm_ros2's .srv files, comments dropped).
+XARM_SERVICES: dict[str, tuple[str, str]] = {
+    'xarm_msgs/srv/MoveCartesian': (
+        'float32[] pose\nfloat32 speed 0\nfloat32 acc 0\nfloat32 mvtime 0\nbool wait false\n'
+        'float32 timeout -1\nfloat32 radius -1\nbool is_tool_coord false\nbool relative false\n'
+        'uint8 motion_type 0\n', 'int16 ret\nstring message\n'),
+    'xarm_msgs/srv/GripperMove': ('float32 pos\nbool wait false\nfloat32 timeout 10\n', 'int16 ret\nstring message\n'),
+    'xarm_msgs/srv/SetInt16': ('int16 data\n', 'int16 ret\nstring message\n'),
+    'xarm_msgs/srv/SetInt16ById': ('int16 id\nint16 data\n', 'int16 ret\nstring message\n'),
+    'xarm_msgs/srv/Call': ('', 'int32 ret\nstring message\n'),
+}
+
+
+def register_xarm_services() -> None:
+    """Make the xarm_msgs services known to the typestore (in-process runs and recordings)."""
+    for srvtype, (request, response) in XARM_SERVICES.items():
+        register_service(srvtype, request, response)
+
+
+class XArmRos2Backend(RobotBackend):
+    """The xArm via xarm_ros2's ``xarm_api`` services on the node's context."""
+
+    name = 'xarm_ros2'
+    publishes_joint_states = False
+
+    def __init__(self, options: BackendOptions) -> None:
+        super().__init__(options)
+        if options.ctx is None:
+            raise BackendError('xarm_ros2 backend: needs the node context (it calls ROS services)')
+        register_xarm_services()
+        settings = options.settings
+        ns = '/' + str(settings.get('namespace', '/xarm')).strip('/')
+        self.rotation = str(settings.get('rotation', 'axis_angle'))
+        if self.rotation not in ('axis_angle', 'rpy'):
+            raise BackendError(f'xarm_ros2 backend: rotation {self.rotation!r} is not axis_angle or rpy')
+        self.rate_hz = float(settings.get('servo_rate_hz', 100.0))
+        ctx = options.ctx
+        pose_srv = 'set_servo_cartesian_aa' if self.rotation == 'axis_angle' else 'set_servo_cartesian'
+        self._pose_client = ctx.create_client('xarm_msgs/srv/MoveCartesian', f'{ns}/{pose_srv}')
+        self._gripper_client = ctx.create_client('xarm_msgs/srv/GripperMove', f'{ns}/set_gripper_position')
+        self._mode_client = ctx.create_client('xarm_msgs/srv/SetInt16', f'{ns}/set_mode')
+        self._state_client = ctx.create_client('xarm_msgs/srv/SetInt16', f'{ns}/set_state')
+        self._enable_client = ctx.create_client('xarm_msgs/srv/SetInt16ById', f'{ns}/motion_enable')
+        self._joint_topic = str(settings.get('joint_states_topic', f'{ns}/joint_states'))
+        self._joints: dict[str, tuple[float, int]] = {}
+        self._subscription = None
+        self._timer = None
+        self.interpolator = PoseInterpolator(options.period_s)
+        self._pending: Any = None
+        self._stopped = False
+        self.calls = 0
+        self.skipped = 0
+        self.failures = 0
+        self.last_error = ''
+
+    # --- service plumbing -------------------------------------------------------------------------
+    def _now_s(self) -> float:
+        return self.options.clock_ns() / 1e9
+
+    def _call(self, client: Any, srvtype: str, on_done: Callable[[Any], None] | None = None, **fields: Any) -> Any:
+        if not client.service_is_ready():
+            self.failures += 1
+            self.last_error = f'{client.srv_name} is not available (enabled in xarm_user_params.yaml?)'
+            _LOG.warning('%s', self.last_error)
+            return None
+        future = client.call_async(new_message(f'{srvtype}_Request', **fields))
+        self.calls += 1
+
+        def check(done: Any) -> None:
+            error = done.exception()
+            ret = getattr(done.result(), 'ret', 0) if error is None else None
+            if error is not None or ret != 0:
+                self.failures += 1
+                self.last_error = f'{client.srv_name}: ' + (str(error) if error is not None else f'ret {ret}')
+                _LOG.warning('%s', self.last_error)
+            if on_done is not None:
+                on_done(done)
+
+        future.add_done_callback(check)
+        return future
+
+    def _on_joint_state(self, msg: Any) -> None:
+        stamp = stamp_to_ns(msg.header.stamp) or int(self.options.clock_ns())
+        for name, value in zip(msg.name, np.asarray(msg.position, dtype=np.float64), strict=False):
+            if np.isfinite(value):
+                self._joints[name] = (float(value), stamp)
+
+    def _setup_calls(self) -> None:
+        self._call(self._enable_client, 'xarm_msgs/srv/SetInt16ById', id=8, data=1)
+        self._call(self._mode_client, 'xarm_msgs/srv/SetInt16', data=1)
+        self._call(self._state_client, 'xarm_msgs/srv/SetInt16', data=0)
+
+    # --- lifecycle ---------------------------------------------------------------------------------
+    def connect(self) -> None:
+        if self._connected:
+            return
+        from vt_runtime.context import SENSOR_DATA
+
+        ctx = self.options.ctx
+        self._subscription = ctx.create_subscription('sensor_msgs/msg/JointState', self._joint_topic,
+                                                     self._on_joint_state, SENSOR_DATA)
+        self._setup_calls()
+        self._timer = ctx.create_timer(1.0 / self.rate_hz, self._stream_once)
+        self._connected = True
+        self._stopped = False
+
+    def disconnect(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+        self._connected = False
+
+    def read_state(self) -> RobotState:
+        self._require_connected()
+        missing = [n for n in self.options.arm_joints if n not in self._joints]
+        if missing:
+            raise BackendError(f'xarm_ros2 backend: no {self._joint_topic} for {", ".join(missing)} yet')
+        names = list(self.options.arm_joints)
+        closure = None
+        if GRIPPER_JOINT in self._joints:
+            names.append(GRIPPER_JOINT)
+            closure = float(np.clip(self._joints[GRIPPER_JOINT][0] / GRIPPER_CLOSED_RAD, 0.0, 1.0))
+        stamp = min(self._joints[n][1] for n in names)
+        return RobotState(stamp, tuple(names), np.array([self._joints[n][0] for n in names]), closure)
+
+    # --- commands ----------------------------------------------------------------------------------
+    def _pose_values(self, pose: Pose) -> list[float]:
+        if self.rotation == 'axis_angle':
+            return pose_to_mm_aa(pose)
+        return [*(float(v) for v in pose.position * 1000.0), *(float(v) for v in matrix_to_rpy(pose.rotation))]
+
+    def _stream_once(self) -> None:
+        if self._stopped or not self.interpolator.ready:
+            return
+        if self._pending is not None and not self._pending.done():
+            self.skipped += 1
+            return
+        pose = self.interpolator.setpoint(self._now_s())
+        self._pending = self._call(self._pose_client, 'xarm_msgs/srv/MoveCartesian',
+                                   pose=np.asarray(self._pose_values(pose), dtype=np.float32), timeout=-1.0, radius=-1.0)
+
+    def send_pose_target(self, pose: Pose) -> None:
+        self._require_connected()
+        if self._stopped:
+            raise BackendError('xarm_ros2 backend: target refused, the arm is stopped (clear_stop() first)')
+        now = self._now_s()
+        if not self.interpolator.ready:
+            self.interpolator.reset(self._measured_pose() or pose, now)
+        self.interpolator.set_target(pose, now)
+
+    def _measured_pose(self) -> Pose | None:
+        """FK of the latest joint states: where the ramp to the first target starts."""
+        kinematics = self.options.kinematics
+        if kinematics is None or any(n not in self._joints for n in self.options.arm_joints):
+            return None
+        return Pose.from_matrix(kinematics.pose({n: v for n, (v, _) in self._joints.items()}))
+
+    def send_gripper(self, closure: float) -> None:
+        self._require_connected()
+        pulses = float(np.clip(850.0 * (1.0 - float(closure)), 0.0, 850.0))
+        self._call(self._gripper_client, 'xarm_msgs/srv/GripperMove', pos=pulses, wait=False, timeout=10.0)
+
+    def hold(self) -> None:
+        self.interpolator.hold(self._now_s())
+
+    def stop(self) -> None:
+        self._stopped = True
+        self._call(self._state_client, 'xarm_msgs/srv/SetInt16', data=4)
+
+    def clear_stop(self) -> None:
+        self._setup_calls()
+        self._stopped = False
+        self.interpolator = PoseInterpolator(self.options.period_s)

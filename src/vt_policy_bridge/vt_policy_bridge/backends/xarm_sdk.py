@@ -1,0 +1,199 @@
+"""xArm Python SDK backend (``xarm-python-sdk``, ``from xarm.wrapper import XArmAPI``).
+
+Two ways to follow the policy's 10 Hz pose targets:
+
+* ``mode: 1`` (servo, default): the controller executes only the latest
+  ``set_servo_cartesian_aa`` setpoint, with no interpolation, so a
+  :class:`~vt_policy_bridge.backends.streaming.ServoStreamer` thread ramps from the current
+  setpoint to each new target over one control period and streams setpoints at
+  ``servo_rate_hz`` (>= 100 Hz, default 200);
+* ``mode: 7`` (Cartesian online trajectory planning): each target is one
+  ``set_position_aa(..., wait=False)`` that the controller re-plans on the fly, at a speed that
+  covers the step in one period.
+
+Units at this edge: millimetres and radians (the API is opened with ``is_radian=True``), the
+gripper 0 (closed) .. 850 (open) pulses. Every call's return code is checked; a failing setup
+call raises :class:`~vt_policy_bridge.errors.BackendError` naming the call and its code, a failing
+setpoint is counted (``streamer.stats``) and reported, never raised into the control loop.
+
+Settings: ``ip`` (required), ``mode`` (1 or 7), ``servo_rate_hz`` (200), ``gripper_speed``
+(pulses/s, 2000), ``mode7_speed_min_mm_s`` (10), ``mode7_mvacc_mm_s2`` (1000),
+``stream_thread`` (True; tests drive ``streamer.step()`` themselves with False), and
+``api_factory`` (tests pass a recording double of ``XArmAPI``).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from vt_policy_bridge.actions import Pose
+from vt_policy_bridge.backends.base import (
+    GRIPPER_CLOSED_RAD,
+    GRIPPER_JOINT,
+    BackendOptions,
+    RobotBackend,
+    RobotState,
+)
+from vt_policy_bridge.backends.streaming import PoseInterpolator, ServoStreamer, mm_aa_to_pose, pose_to_mm_aa
+from vt_policy_bridge.errors import BackendError
+
+_LOG = logging.getLogger('vt.policy.xarm_sdk')
+
+GRIPPER_OPEN_PULSES = 850.0
+SERVO_MODE = 1
+ONLINE_PLANNING_MODE = 7
+STOP_STATE = 4
+
+
+def _default_factory(ip: str) -> Any:
+    try:
+        from xarm.wrapper import XArmAPI
+    except ImportError:
+        raise BackendError('xarm_sdk backend: the xArm Python SDK is not installed '
+                           '(pip install xarm-python-sdk)') from None
+    return XArmAPI(ip, is_radian=True)
+
+
+class XArmSdkBackend(RobotBackend):
+    """An xArm7 over UFACTORY's Python SDK, servo-streamed (mode 1) or online-planned (mode 7)."""
+
+    name = 'xarm_sdk'
+    publishes_joint_states = True
+
+    def __init__(self, options: BackendOptions) -> None:
+        super().__init__(options)
+        settings = options.settings
+        self.ip = str(settings.get('ip', ''))
+        self.mode = int(settings.get('mode', SERVO_MODE))
+        if self.mode not in (SERVO_MODE, ONLINE_PLANNING_MODE):
+            raise BackendError(f'xarm_sdk backend: mode {self.mode} is not 1 (servo) or 7 (online planning)')
+        self.gripper_speed = float(settings.get('gripper_speed', 2000.0))
+        self._factory: Callable[[str], Any] = settings.get('api_factory') or _default_factory
+        self._use_thread = bool(settings.get('stream_thread', True))
+        self._speed_min = float(settings.get('mode7_speed_min_mm_s', 10.0))
+        self._mvacc = float(settings.get('mode7_mvacc_mm_s2', 1000.0))
+        self._clock: Callable[[], float] = settings.get('clock') or time.monotonic
+        self.api: Any = None
+        self._lock = threading.RLock()
+        self.interpolator = PoseInterpolator(options.period_s)
+        self.streamer = ServoStreamer(self._send_servo, self.interpolator, float(settings.get('servo_rate_hz', 200.0)),
+                                      self._clock)
+        self._last_target: Pose | None = None
+        self.faults = 0
+
+    # --- SDK calls, each checked ------------------------------------------------------------------
+    def _call(self, name: str, *args: Any, **kwargs: Any) -> Any:
+        with self._lock:
+            result = getattr(self.api, name)(*args, **kwargs)
+        code = result[0] if isinstance(result, (tuple, list)) else result
+        if code not in (0, None):
+            self.faults += 1
+            raise BackendError(f'xarm_sdk backend: {name}() returned code {code} (see the SDK\'s API code table)')
+        return result
+
+    def _send_servo(self, pose: Pose) -> None:
+        self._call('set_servo_cartesian_aa', pose_to_mm_aa(pose), is_radian=True)
+
+    def _enable(self) -> None:
+        self._call('clean_warn')
+        self._call('clean_error')
+        self._call('motion_enable', enable=True)
+        self._call('set_mode', self.mode)
+        self._call('set_state', state=0)
+
+    # --- lifecycle ----------------------------------------------------------------------------------
+    def connect(self) -> None:
+        if self._connected:
+            return
+        if not self.ip:
+            raise BackendError('xarm_sdk backend: no robot ip (parameter xarm_ip)')
+        self.api = self._factory(self.ip)
+        if not getattr(self.api, 'connected', True):
+            raise BackendError(f'xarm_sdk backend: cannot connect to the xArm at {self.ip}')
+        self._enable()
+        self._call('set_gripper_mode', 0)
+        self._call('set_gripper_enable', True)
+        self._call('set_gripper_speed', self.gripper_speed)
+        _, pose = self._call('get_position_aa', is_radian=True)
+        with self.streamer.lock:
+            self.interpolator.reset(mm_aa_to_pose(pose), self._clock())
+        self._connected = True
+        if self.mode == SERVO_MODE and self._use_thread:
+            self.streamer.start()
+        _LOG.info('xArm at %s ready in mode %d', self.ip, self.mode)
+
+    def disconnect(self) -> None:
+        if self.api is None:
+            return
+        self.streamer.stop()
+        if self._connected:
+            for name, args in (('set_mode', (0,)), ('set_state', ())):
+                try:
+                    self._call(name, *args, **({'state': 0} if name == 'set_state' else {}))
+                except BackendError as exc:
+                    _LOG.warning('leaving servo mode: %s', exc)
+        with self._lock:
+            self.api.disconnect()
+        self._connected = False
+        self.api = None
+
+    # --- state --------------------------------------------------------------------------------------
+    def read_state(self) -> RobotState:
+        self._require_connected()
+        stamp = int(self.options.clock_ns())
+        _, angles = self._call('get_servo_angle', is_radian=True)
+        _, pulses = self._call('get_gripper_position')
+        _, pose = self._call('get_position_aa', is_radian=True)
+        arm = [float(a) for a in list(angles)[:len(self.options.arm_joints)]]
+        closure = float(np.clip((GRIPPER_OPEN_PULSES - float(pulses)) / GRIPPER_OPEN_PULSES, 0.0, 1.0))
+        names = (*self.options.arm_joints, GRIPPER_JOINT)
+        return RobotState(stamp, names, np.array([*arm, closure * GRIPPER_CLOSED_RAD]), closure, mm_aa_to_pose(pose))
+
+    # --- commands -----------------------------------------------------------------------------------
+    def send_pose_target(self, pose: Pose) -> None:
+        self._require_connected()
+        if self.mode == SERVO_MODE:
+            with self.streamer.lock:
+                self.interpolator.set_target(pose, self._clock())
+            return
+        previous = self._last_target or pose
+        distance_mm = float(np.linalg.norm(pose.position - previous.position)) * 1000.0
+        speed = max(self._speed_min, distance_mm / self.options.period_s)
+        self._call('set_position_aa', pose_to_mm_aa(pose), speed=speed, mvacc=self._mvacc, is_radian=True,
+                   wait=False)
+        self._last_target = pose
+
+    def send_gripper(self, closure: float) -> None:
+        self._require_connected()
+        pulses = float(np.clip(GRIPPER_OPEN_PULSES * (1.0 - float(closure)), 0.0, GRIPPER_OPEN_PULSES))
+        self._call('set_gripper_position', pulses, wait=False)
+
+    def hold(self) -> None:
+        if not self._connected:
+            return
+        if self.mode == SERVO_MODE:
+            with self.streamer.lock:
+                self.interpolator.hold(self._clock())
+        else:
+            self._last_target = None
+
+    def stop(self) -> None:
+        """``emergency_stop()`` at once (state 4); streaming pauses until :meth:`clear_stop`."""
+        self.streamer.pause()
+        if self.api is not None:
+            with self._lock:
+                self.api.emergency_stop()
+
+    def clear_stop(self) -> None:
+        self._require_connected()
+        self._enable()
+        _, pose = self._call('get_position_aa', is_radian=True)
+        with self.streamer.lock:
+            self.interpolator.reset(mm_aa_to_pose(pose), self._clock())
+        self.streamer.resume()

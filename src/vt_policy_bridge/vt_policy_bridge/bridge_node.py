@@ -1,0 +1,382 @@
+"""The policy bridge node: observations -> openpi policy server -> safe xArm commands.
+
+Subscribes: the schema's image topics (``Image`` or ``.../compressed``), ``joint_states_topic``
+(when the backend does not read the arm itself), the schema's taxel topic (Proprio preset),
+``/robot_description`` (latched, when ``urdf_path`` is empty).
+
+Publishes: ``/vt/policy/status`` (String, JSON), ``/vt/policy/commanded_pose`` (PoseStamped),
+``/vt/policy/intervention`` (String, JSON), ``joint_states_topic`` (the arm and gripper joints the
+backend reads; not with ``xarm_ros2``), ``/diagnostics``.
+
+Services: ``/vt/policy/start_episode`` (vt_msgs/StartEpisode: re-zeroes the tactile baseline
+through ``zero_service`` and answers once the episode runs), ``/vt/policy/stop_episode``,
+``/vt/policy/estop``, ``/vt/policy/reset``, ``/vt/policy/collision`` (std_srvs/Trigger),
+``/vt/policy/score_trial`` (vt_msgs/ScoreTrial).
+
+Parameters: :class:`Params` (the README's table is generated from it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import logging
+from pathlib import Path
+from typing import Any
+
+from vt_msgs_py.convert import dict_to_joint_state
+from vt_msgs_py.errors import VtError
+from vt_policy_bridge import node_setup
+from vt_policy_bridge.actions import ActionDecoder
+from vt_policy_bridge.backends.base import RobotBackend
+from vt_policy_bridge.bridge_params import Params
+from vt_policy_bridge.chunking import ChunkExecutor
+from vt_policy_bridge.episode import Episode, EpisodeConfig, EpisodeState
+from vt_policy_bridge.kinematics import EeKinematics
+from vt_policy_bridge.messages import JOINT_STATE, POSE_STAMPED, STRING, json_message
+from vt_policy_bridge.observation import ObservationBuilder
+from vt_policy_bridge.openpi.client import PolicyClient
+from vt_policy_bridge.safety import Intervention, SafetyLayer
+from vt_policy_bridge.tasks import load_tasks
+from vt_policy_bridge.trials import TrialKeeper
+from vt_policy_bridge.worker import InferenceWorker
+from vt_policy_bridge.zeroing import call_trigger
+from vt_runtime.context import LATCHED, RELIABLE, SENSOR_DATA, NodeContext, SetParametersResult
+from vt_runtime.params import declare_params
+
+_LOG = logging.getLogger('vt.policy.bridge')
+
+__all__ = ['BridgeNode', 'Params', 'main']
+
+STATUS_TOPIC = '/vt/policy/status'
+COMMANDED_POSE_TOPIC = '/vt/policy/commanded_pose'
+INTERVENTION_TOPIC = '/vt/policy/intervention'
+TRIGGER = 'std_srvs/srv/Trigger'
+
+
+class BridgeNode:
+    """See the module docstring. Construct with a :class:`~vt_runtime.context.NodeContext`."""
+
+    def __init__(self, ctx: NodeContext) -> None:
+        self.ctx = ctx
+        self.log = ctx.get_logger()
+        self.p = p = declare_params(ctx, Params)
+        self.schema = node_setup.build_schema(p.schema, p.image_topics)
+        self.tasks = load_tasks(p.tasks_file or None)
+        node_setup.safety_limits(p)  # fail at start, not at the first episode
+        rate = p.control_rate_hz or self.schema.control_rate_hz
+        self.period_s = 1.0 / rate
+        self.kinematics: EeKinematics | None = None
+        self.backend: RobotBackend | None = None
+        self.builder: ObservationBuilder | None = None
+        self.safety: SafetyLayer | None = None
+        self.episode: Episode | None = None
+        self.backend_error = ''
+        self.lifetime_interventions: dict[str, int] = {}
+        self.worker = InferenceWorker(PolicyClient(node_setup.client_config(p)), ctx.now_ns)
+        self.trials = TrialKeeper(p.record_dir, self)
+        self.status_pub = ctx.create_publisher(STRING, STATUS_TOPIC, RELIABLE)
+        self.pose_pub = ctx.create_publisher(POSE_STAMPED, COMMANDED_POSE_TOPIC, RELIABLE)
+        self.intervention_pub = ctx.create_publisher(STRING, INTERVENTION_TOPIC, RELIABLE)
+        self.joint_pub: Any = None
+        self.zero_client = ctx.create_client(TRIGGER, p.zero_service) if p.zero_service else None
+        for topic in sorted({slot.topic for slot in self.schema.images}):
+            msgtype = 'sensor_msgs/msg/CompressedImage' if topic.endswith('/compressed') else 'sensor_msgs/msg/Image'
+            ctx.create_subscription(msgtype, topic, lambda m, t=topic: self._on_image(t, m), SENSOR_DATA)
+        if self.schema.contact is not None:
+            ctx.create_subscription('vt_msgs/msg/TaxelArray', self.schema.contact.topic, self._on_taxels, SENSOR_DATA)
+        ctx.create_service('vt_msgs/srv/StartEpisode', '/vt/policy/start_episode', self._on_start)
+        ctx.create_service(TRIGGER, '/vt/policy/stop_episode', self._on_stop)
+        ctx.create_service(TRIGGER, '/vt/policy/estop', self._on_estop)
+        ctx.create_service(TRIGGER, '/vt/policy/reset', self._on_reset)
+        ctx.create_service(TRIGGER, '/vt/policy/collision', self._on_collision)
+        ctx.create_service('vt_msgs/srv/ScoreTrial', '/vt/policy/score_trial', self.trials.on_score)
+        self.diagnostics = _diagnostics(ctx, p.backend)
+        if p.urdf_path:
+            path = Path(p.urdf_path)
+            self._setup_robot(path.read_text(), path.name)
+        else:
+            ctx.create_subscription('std_msgs/msg/String', '/robot_description', self._on_robot_description, LATCHED)
+        ctx.add_on_set_parameters_callback(self._on_set_parameters)
+        self.worker.start()
+        ctx.create_timer(self.period_s, self._on_control_tick)
+        ctx.create_timer(1.0 / p.state_rate_hz, self._on_state_tick)
+        ctx.create_timer(1.0 / p.status_rate_hz, self.publish_status)
+        self.log.info(f'bridge: schema {self.schema.name} at {rate:g} Hz, {p.execution_mode} chunks, backend '
+                      f'{p.backend}, policy ws://{p.policy_host}:{p.policy_port}, images '
+                      + ', '.join(ctx.resolve_topic_name(s.topic) for s in self.schema.images))
+
+    def _on_set_parameters(self, changes: list[Any]) -> SetParametersResult:
+        """Runtime changes of the non-read-only parameters (limits, task, condition, ...), validated."""
+        mine = {c.name: c.value for c in changes if c.name in Params.__dataclass_fields__}
+        if not mine:
+            return SetParametersResult(True)
+        updated = dataclasses.replace(self.p, **{k: list(v) if isinstance(v, tuple) else v for k, v in mine.items()})
+        try:
+            limits = node_setup.safety_limits(updated)
+        except VtError as exc:
+            return SetParametersResult(False, str(exc))
+        if updated.task not in self.tasks:
+            return SetParametersResult(False, f'task {updated.task!r} is not one of {", ".join(self.tasks)}')
+        self.p = updated
+        if self.safety is not None:
+            self.safety.limits = limits
+        return SetParametersResult(True)
+
+    # --- robot ---------------------------------------------------------------------------------------
+    def _on_robot_description(self, msg: Any) -> None:
+        if self.kinematics is None:
+            self._setup_robot(msg.data, '/robot_description')
+
+    def _setup_robot(self, urdf_text: str, source: str) -> None:
+        p = self.p
+        self.kinematics = node_setup.build_kinematics(urdf_text, source, p)
+        self.builder = ObservationBuilder(self.schema, self.kinematics, p.arm_joints, p.gripper_joint,
+                                          p.gripper_closed_position)
+        self.backend = node_setup.build_backend(p, self.period_s, self.ctx.now_ns, self.kinematics, self.ctx)
+        self.safety = SafetyLayer(self.backend, node_setup.safety_limits(p), self.kinematics.limits, self.kinematics,
+                                  self._on_intervention)
+        if self.backend.publishes_joint_states:
+            self.joint_pub = self.ctx.create_publisher(JOINT_STATE, p.joint_states_topic, RELIABLE)
+        else:
+            self.ctx.create_subscription(JOINT_STATE, p.joint_states_topic, self._on_joint_state, SENSOR_DATA)
+        self._connect_backend()
+
+    def _connect_backend(self) -> bool:
+        if self.backend is None:
+            return False
+        if self.backend.connected:
+            return True
+        try:
+            self.backend.connect()
+        except VtError as exc:
+            self.backend_error = str(exc)
+            self.log.error(f'backend {self.p.backend}: {exc}', throttle_duration_sec=5.0)
+            return False
+        self.backend_error = ''
+        return True
+
+    def _read_backend(self) -> None:
+        backend = self.backend
+        if backend is None or not backend.connected or not backend.publishes_joint_states or self.builder is None:
+            return
+        try:
+            state = backend.read_state()
+        except VtError as exc:
+            self.backend_error = str(exc)
+            self.log.warning(f'reading the robot failed: {exc}', throttle_duration_sec=2.0)
+            return
+        self.builder.update_joints(state.joint_names, state.joint_positions, state.stamp_ns)
+        msg = dict_to_joint_state(state.positions(), state.stamp_ns)
+        self.joint_pub.publish(msg)
+        self.trials.record(self.p.joint_states_topic, JOINT_STATE, msg, state.stamp_ns)
+
+    # --- inputs ----------------------------------------------------------------------------------------
+    def _on_image(self, topic: str, msg: Any) -> None:
+        if self.builder is not None:
+            self.builder.on_image(topic, msg, self.ctx.now_ns())
+
+    def _on_joint_state(self, msg: Any) -> None:
+        if self.builder is not None:
+            self.builder.on_joint_state(msg, self.ctx.now_ns())
+
+    def _on_taxels(self, msg: Any) -> None:
+        if self.builder is not None:
+            self.builder.on_taxels(msg, self.ctx.now_ns())
+
+    # --- timers -----------------------------------------------------------------------------------------
+    def _on_state_tick(self) -> None:
+        self._read_backend()
+
+    def _on_control_tick(self) -> None:
+        episode = self.episode
+        if episode is None or episode.state is not EpisodeState.RUNNING:
+            return
+        self._read_backend()
+        episode.tick(self.ctx.now_ns())
+
+    # --- safety and status ------------------------------------------------------------------------------
+    def _on_intervention(self, event: Intervention) -> None:
+        self.lifetime_interventions[event.reason] = self.lifetime_interventions.get(event.reason, 0) + 1
+        step = self.episode.steps_executed if self.episode is not None else -1
+        msg = json_message({'reason': event.reason, 'detail': event.detail, 'step': step, 'stamp_ns': event.stamp_ns})
+        self.intervention_pub.publish(msg)
+        self.trials.record(INTERVENTION_TOPIC, STRING, msg, event.stamp_ns)
+        self.log.warning(f'safety: {event.reason}: {event.detail}', throttle_duration_sec=1.0)
+
+    def status(self) -> dict[str, Any]:
+        stats = self.worker.client.stats
+        episode = self.episode
+        state = 'idle' if episode is None else episode.state.value
+        if self.safety is not None and self.safety.estopped:
+            state = 'estopped'
+        return {
+            'state': state, 'schema': self.schema.name, 'backend': self.p.backend,
+            'backend_connected': bool(self.backend is not None and self.backend.connected),
+            'backend_error': self.backend_error, 'episode': episode.summary() if episode is not None else None,
+            'policy': {'uri': self.worker.client.config.uri, 'connected': self.worker.connected,
+                       'round_trip_ms': None if stats.last_round_trip_s is None else stats.last_round_trip_s * 1000,
+                       'infer_ms': stats.last_infer_ms, 'connects': stats.connects, 'timeouts': stats.timeouts,
+                       'server_errors': stats.server_errors, 'last_error': stats.last_error},
+            'interventions': dict(self.lifetime_interventions),
+        }
+
+    def publish_status(self) -> None:
+        status = self.status()
+        msg = json_message(status)
+        self.status_pub.publish(msg)
+        self.trials.record(STATUS_TOPIC, STRING, msg, self.ctx.now_ns())
+        if self.diagnostics is not None:
+            level = 'ERROR' if status['state'] == 'estopped' or self.backend_error else (
+                'WARN' if not status['policy']['connected'] else 'OK')
+            self.diagnostics.update('policy bridge', level, status['state'], {
+                'policy_connected': status['policy']['connected'], 'backend_error': self.backend_error,
+                'interventions': sum(self.lifetime_interventions.values())})
+
+    # --- services ---------------------------------------------------------------------------------------
+    async def _on_start(self, request: Any, response: Any) -> Any:
+        problem = self._start_problem(request)
+        if problem:
+            response.success, response.message = False, problem
+            return response
+        task = self.tasks[request.task or self.p.task]
+        prompt = request.prompt or task.prompt
+        stamp = datetime.datetime.fromtimestamp(self.ctx.now_ns() / 1e9, tz=datetime.UTC)
+        condition = request.condition or self.p.condition
+        episode_id = self.trials.unique_id(f'{stamp:%Y%m%d_%H%M%S}_{task.name}'
+                                           + (f'_{condition}_t{request.trial}' if condition else ''))
+        config = EpisodeConfig(episode_id, prompt, task, condition, int(request.trial), self.p.delta_reference,
+                               self.p.max_hold_s)
+        p = self.p
+        executor = ChunkExecutor(p.execution_mode, self.period_s, self.schema.action.steps_per_chunk,
+                                 p.async_margin_steps, p.initial_latency_s)
+        decoder = ActionDecoder(self.schema.action, task.action_scale, p.arm_joints)
+        assert self.builder is not None and self.safety is not None
+        episode = Episode(config, self.schema, self.builder, decoder, executor, self.safety, self.worker, self.trials)
+        try:
+            self.trials.open(episode)
+        except VtError as exc:
+            response.success, response.message = False, f'cannot record the episode: {exc}'
+            return response
+        self.episode = episode
+        response.episode_id = episode_id
+        self.publish_status()
+        zero_problem = await self._zero()
+        if self.episode is None or self.episode.config.episode_id != episode_id or self.episode.state.ended:
+            response.success, response.message = False, f'episode {episode_id} ended while zeroing'
+            return response
+        if zero_problem:
+            self.episode.end(EpisodeState.FAILED, zero_problem, self.ctx.now_ns())
+            response.success, response.message = False, zero_problem
+            return response
+        self.episode.begin(self.ctx.now_ns())
+        self.publish_status()
+        response.success = True
+        response.message = f'episode {episode_id} running: task {task.name}, {task.step_budget} steps, prompt {prompt!r}'
+        return response
+
+    def _start_problem(self, request: Any) -> str:
+        if self.episode is not None and not self.episode.state.ended:
+            return f'episode {self.episode.config.episode_id} is still {self.episode.state.value}'
+        if self.safety is not None and self.safety.estopped:
+            return 'the e-stop is latched: call /vt/policy/reset first'
+        task = request.task or self.p.task
+        if task not in self.tasks:
+            return f'unknown task {task!r} (one of {", ".join(self.tasks)})'
+        if self.kinematics is None:
+            return 'no URDF yet (urdf_path or /robot_description)'
+        if not self._connect_backend():
+            return f'backend {self.p.backend} not connected: {self.backend_error}'
+        return ''
+
+    async def _zero(self) -> str:
+        """Re-zero the tactile baseline and wait (bounded) for the driver's answer; '' on success."""
+        if self.zero_client is None:
+            return ''
+        return await call_trigger(self.ctx, self.zero_client, self.p.zero_timeout_s, 'tactile zero service')
+
+    def _on_stop(self, request: Any, response: Any) -> Any:
+        if self.episode is None or self.episode.state.ended:
+            response.success, response.message = False, 'no episode is running'
+            return response
+        self.episode.end(EpisodeState.STOPPED, 'stopped by request', self.ctx.now_ns())
+        response.success, response.message = True, f'episode {self.episode.config.episode_id} stopped'
+        return response
+
+    def _on_estop(self, request: Any, response: Any) -> Any:
+        now = self.ctx.now_ns()
+        if self.safety is None:
+            response.success, response.message = False, 'no backend yet'
+            return response
+        self.safety.estop('e-stop service', now)
+        if self.episode is not None:
+            self.episode.end(EpisodeState.ESTOPPED, 'e-stop', now)
+        self.publish_status()
+        response.success, response.message = True, 'arm stopped; /vt/policy/reset re-enables it'
+        return response
+
+    def _on_reset(self, request: Any, response: Any) -> Any:
+        now = self.ctx.now_ns()
+        if self.episode is not None:
+            self.episode.end(EpisodeState.STOPPED, 'reset', now)
+        self.trials.close()
+        self.episode = None
+        if self.safety is not None:
+            try:
+                self.safety.reset_estop()
+            except VtError as exc:
+                response.success, response.message = False, f'cannot re-enable the arm: {exc}'
+                return response
+        self.publish_status()
+        response.success, response.message = True, 'idle'
+        return response
+
+    def _on_collision(self, request: Any, response: Any) -> Any:
+        """The operator saw a collision: the trial ends at once, failed."""
+        episode = self.episode
+        if episode is None:
+            response.success, response.message = False, 'no episode'
+            return response
+        episode.end(EpisodeState.FAILED, 'collision reported by the operator', self.ctx.now_ns())
+        self.trials.score([], collision=True, note='collision service')
+        response.success, response.message = True, f'trial {episode.config.episode_id} failed (collision)'
+        return response
+
+    # --- shutdown -----------------------------------------------------------------------------------------
+    def shutdown(self) -> None:
+        now = self.ctx.now_ns()
+        if self.episode is not None:
+            self.episode.end(EpisodeState.STOPPED, 'node shutdown', now)
+        self.trials.close()
+        self.worker.stop()
+        if self.backend is not None:
+            self.backend.disconnect()
+
+
+def _diagnostics(ctx: NodeContext, hardware_id: str) -> Any:
+    from vt_runtime.diagnostics import DiagnosticsPublisher
+
+    return DiagnosticsPublisher(ctx, hardware_id)
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run vt_policy_bridge bridge_node``.
+
+    Everything long-lived is imported before spinning and then frozen out of the garbage
+    collector (``gc.freeze()``): a full collection over Pinocchio, numpy and rclpy objects would
+    otherwise stall the 10 Hz control timer for tens of milliseconds now and then.
+    """
+    import gc
+    from importlib import import_module
+
+    from vt_runtime.ros_adapter import spin_node
+
+    for module in ('pinocchio', 'PIL.Image', 'websockets.sync.client', 'vt_overlay.kinematics'):
+        import_module(module)
+    from vt_msgs_py.typestore import typestore
+
+    typestore()
+    gc.collect()
+    gc.freeze()
+    return spin_node(BridgeNode, 'bridge_node', args)
+

@@ -1,0 +1,261 @@
+"""The safety layer between decoded actions and the robot.
+
+Rules, each counted per occurrence under its reason:
+
+==================  ===============================================================  ==========
+reason              rule                                                             effect
+==================  ===============================================================  ==========
+non_finite          a NaN/Inf anywhere in the command                                refused
+estop               any command while the e-stop is latched                          refused
+step_translation    target farther than ``max_step_translation_m`` from the last     clamped
+step_rotation       rotation step above ``max_step_rotation_rad``                    clamped
+workspace           target position outside the base-frame box                       clamped
+joint_step          a joint target step above ``max_step_joint_rad``                 clamped
+joint_limit         joint target outside [lower + margin, upper - margin], or a      clamped /
+                    pose step that would drive a joint further past that band        refused
+stale_observation   an input older than its limit                                    hold
+server_lost         no chunk because the policy server is unreachable or failing     hold
+==================  ===============================================================  ==========
+
+A refused command or a hold calls the backend's ``hold()``; the e-stop calls ``stop()`` at
+once and latches until :meth:`SafetyLayer.reset_estop`. :meth:`SafetyLayer.send` returns what was
+actually sent after clamping (``None`` when nothing was).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import logging
+from collections.abc import Callable, Mapping
+from typing import NamedTuple
+
+import numpy as np
+
+from vt_policy_bridge.actions import Command, Pose
+from vt_policy_bridge.backends.base import RobotBackend
+from vt_policy_bridge.kinematics import EeKinematics, JointLimit
+from vt_policy_bridge.rotations import interpolate_rotation, rotation_angle
+
+_LOG = logging.getLogger('vt.policy.safety')
+
+REASONS = ('non_finite', 'estop', 'step_translation', 'step_rotation', 'workspace', 'joint_step', 'joint_limit',
+           'stale_observation', 'server_lost')
+
+
+@dataclasses.dataclass(frozen=True)
+class SafetyLimits:
+    """Limits in the robot base frame (metres, radians), per control step.
+
+    :param workspace_min: lower corner of the allowed TCP box, metres, base frame.
+    :param workspace_max: upper corner, metres, base frame.
+    :param max_step_translation_m: the largest TCP move per step, metres.
+    :param max_step_rotation_rad: the largest TCP rotation per step, radians.
+    :param max_step_joint_rad: the largest joint move per step (joint targets), radians.
+    :param joint_margin_rad: keep joints this far inside their URDF limits, radians.
+    """
+
+    workspace_min: tuple[float, float, float] = (0.15, -0.45, 0.0)
+    workspace_max: tuple[float, float, float] = (0.75, 0.45, 0.65)
+    max_step_translation_m: float = 0.03
+    max_step_rotation_rad: float = 0.15
+    max_step_joint_rad: float = 0.25
+    joint_margin_rad: float = 0.05
+
+    def __post_init__(self) -> None:
+        low, high = np.asarray(self.workspace_min), np.asarray(self.workspace_max)
+        if low.shape != (3,) or high.shape != (3,) or np.any(low >= high):
+            raise ValueError(f'workspace_min {self.workspace_min} must be below workspace_max {self.workspace_max}')
+        for name in ('max_step_translation_m', 'max_step_rotation_rad', 'max_step_joint_rad'):
+            if not getattr(self, name) > 0:
+                raise ValueError(f'{name} must be positive, got {getattr(self, name)!r}')
+
+
+class Intervention(NamedTuple):
+    reason: str
+    detail: str
+    stamp_ns: int
+
+
+@dataclasses.dataclass(frozen=True)
+class SentCommand:
+    """What reached the backend: the (clamped) targets and the rules that changed them.
+
+    :param pose: the pose target sent, base frame (``None`` for joint targets).
+    :param joints: the joint targets sent, radians (``None`` for pose targets).
+    :param gripper_closure: the gripper command sent this step (``None``: unchanged, not resent).
+    :param clamped: reasons of the rules that modified the command.
+    """
+
+    pose: Pose | None
+    joints: dict[str, float] | None
+    gripper_closure: float | None
+    clamped: tuple[str, ...]
+    stamp_ns: int
+
+
+class SafetyLayer:
+    """Checks, clamps, counts, and forwards to a backend.
+
+    :param backend: where commands go.
+    :param limits: the limits above.
+    :param joint_limits: URDF limits of the arm joints, radians.
+    :param kinematics: predicts the joint step of a pose target (joint-limit rule); optional.
+    :param on_intervention: called with every :class:`Intervention` (publishing, recording).
+    """
+
+    def __init__(self, backend: RobotBackend, limits: SafetyLimits, joint_limits: Mapping[str, JointLimit],
+                 kinematics: EeKinematics | None = None,
+                 on_intervention: Callable[[Intervention], None] | None = None) -> None:
+        self.backend = backend
+        self.limits = limits
+        self.joint_limits = dict(joint_limits)
+        self.kinematics = kinematics
+        self.on_intervention = on_intervention
+        self.counts: collections.Counter[str] = collections.Counter()
+        self.estopped = False
+        self._last_pose: Pose | None = None
+        self._last_joints: dict[str, float] | None = None
+        self._gripper_sent: float | None = None
+
+    # --- bookkeeping --------------------------------------------------------------------------------
+    def _intervene(self, reason: str, detail: str, stamp_ns: int) -> None:
+        self.counts[reason] += 1
+        _LOG.debug('intervention %s: %s', reason, detail)
+        if self.on_intervention is not None:
+            self.on_intervention(Intervention(reason, detail, stamp_ns))
+
+    def anchor(self, pose: Pose | None, joints: Mapping[str, float] | None, new_episode: bool = False) -> None:
+        """Set the reference of the per-step limits to the measured robot (episode start, after a hold).
+
+        :param new_episode: also forget the last gripper command, so the first step sends it.
+        """
+        self._last_pose = pose
+        self._last_joints = dict(joints) if joints is not None else None
+        if new_episode:
+            self._gripper_sent = None
+
+    @property
+    def total_interventions(self) -> int:
+        return sum(self.counts.values())
+
+    # --- holds and the e-stop --------------------------------------------------------------------------
+    def hold(self, reason: str, detail: str, stamp_ns: int) -> None:
+        """Hold the arm for ``reason`` (stale_observation, server_lost, ...), counted."""
+        self._intervene(reason, detail, stamp_ns)
+        if not self.estopped:
+            self.backend.hold()
+
+    def estop(self, detail: str, stamp_ns: int) -> None:
+        """Stop the arm at once and latch: every later command is refused until :meth:`reset_estop`."""
+        self.backend.stop()
+        self.estopped = True
+        self._intervene('estop', detail, stamp_ns)
+
+    def reset_estop(self) -> None:
+        """Unlatch after the operator has made the scene safe; the backend is re-enabled."""
+        if self.estopped:
+            self.backend.clear_stop()
+        self.estopped = False
+
+    # --- commands ---------------------------------------------------------------------------------------
+    def send(self, command: Command, measured_joints: Mapping[str, float], stamp_ns: int) -> SentCommand | None:
+        """Check and clamp ``command``, send it, and return what was sent (``None``: refused, arm held).
+
+        :param command: the decoded step (pose or joint target, gripper state).
+        :param measured_joints: the arm's joint positions now, radians (joint-limit rule).
+        :param stamp_ns: node time, for the intervention records.
+        """
+        if self.estopped:
+            self._intervene('estop', 'command refused: e-stop latched', stamp_ns)
+            return None
+        closure = 1.0 if command.gripper_closed else 0.0
+        if not np.all(np.isfinite(command.raw)) or (command.pose is not None and not command.pose.is_finite()) or (
+                command.joints is not None and not all(np.isfinite(v) for v in command.joints.values())):
+            self._intervene('non_finite', f'action {np.array2string(command.raw, precision=4)} refused', stamp_ns)
+            self.backend.hold()
+            return None
+        clamped: list[str] = []
+        if command.pose is not None:
+            pose = self._clamp_pose(command.pose, clamped, stamp_ns)
+            if self._drives_past_joint_limit(measured_joints, pose, stamp_ns):
+                self.backend.hold()
+                return None
+            self.backend.send_pose_target(pose)
+            self._last_pose, joints = pose, None
+        else:
+            joints = self._clamp_joints(command.joints or {}, clamped, stamp_ns)
+            self.backend.send_joint_target(joints)
+            self._last_joints, pose = joints, None
+        gripper = None
+        if self._gripper_sent is None or closure != self._gripper_sent:
+            self.backend.send_gripper(closure)
+            self._gripper_sent = gripper = closure
+        return SentCommand(pose, joints, gripper, tuple(clamped), stamp_ns)
+
+    def _clamp_pose(self, pose: Pose, clamped: list[str], stamp_ns: int) -> Pose:
+        position, rotation = pose.position.copy(), pose.rotation
+        last = self._last_pose
+        if last is not None:
+            step = position - last.position
+            distance = float(np.linalg.norm(step))
+            if distance > self.limits.max_step_translation_m:
+                position = last.position + step * (self.limits.max_step_translation_m / distance)
+                clamped.append('step_translation')
+                self._intervene('step_translation', f'{distance * 1000:.1f} mm step clamped to '
+                                f'{self.limits.max_step_translation_m * 1000:.1f} mm', stamp_ns)
+            angle = rotation_angle(rotation @ last.rotation.T)
+            if angle > self.limits.max_step_rotation_rad:
+                rotation = interpolate_rotation(last.rotation, rotation, self.limits.max_step_rotation_rad / angle)
+                clamped.append('step_rotation')
+                self._intervene('step_rotation', f'{angle:.3f} rad step clamped to '
+                                f'{self.limits.max_step_rotation_rad:.3f} rad', stamp_ns)
+        low, high = np.asarray(self.limits.workspace_min), np.asarray(self.limits.workspace_max)
+        inside = np.clip(position, low, high)
+        if not np.array_equal(inside, position):
+            clamped.append('workspace')
+            self._intervene('workspace', f'target {np.round(position, 4).tolist()} m clamped to '
+                            f'{np.round(inside, 4).tolist()} m', stamp_ns)
+        return Pose(inside, rotation)
+
+    def _drives_past_joint_limit(self, measured: Mapping[str, float], target: Pose, stamp_ns: int) -> bool:
+        margin = self.limits.joint_margin_rad
+        names = [n for n in self.joint_limits if n in measured]
+        if not names:
+            return False
+        if self.kinematics is not None and all(n in measured for n in self.kinematics.arm_joints):
+            step = self.kinematics.joint_step(measured, target.matrix())
+            deltas = dict(zip(self.kinematics.arm_joints, step, strict=True))
+        else:
+            deltas = dict.fromkeys(names, 0.0)
+        for name in names:
+            low, high = self.joint_limits[name]
+            q, dq = float(measured[name]), float(deltas.get(name, 0.0))
+            predicted = q + dq
+            if (predicted < low + margin and dq <= 0) or (predicted > high - margin and dq >= 0):
+                self._intervene('joint_limit', f'{name} at {q:.3f} rad would move to {predicted:.3f} rad, '
+                                f'limits [{low:.3f}, {high:.3f}] - {margin:.3f} margin: refused', stamp_ns)
+                return True
+        return False
+
+    def _clamp_joints(self, joints: Mapping[str, float], clamped: list[str], stamp_ns: int) -> dict[str, float]:
+        out: dict[str, float] = {}
+        margin = self.limits.joint_margin_rad
+        for name, value in joints.items():
+            target = float(value)
+            if self._last_joints is not None and name in self._last_joints:
+                previous = self._last_joints[name]
+                step = target - previous
+                if abs(step) > self.limits.max_step_joint_rad:
+                    target = previous + np.sign(step) * self.limits.max_step_joint_rad
+                    clamped.append('joint_step')
+                    self._intervene('joint_step', f'{name} step {step:.3f} rad clamped', stamp_ns)
+            if name in self.joint_limits:
+                low, high = self.joint_limits[name]
+                bounded = min(max(target, low + margin), high - margin)
+                if bounded != target:
+                    clamped.append('joint_limit')
+                    self._intervene('joint_limit', f'{name} target {target:.3f} rad clamped to {bounded:.3f}', stamp_ns)
+                    target = bounded
+            out[name] = float(target)
+        return out
