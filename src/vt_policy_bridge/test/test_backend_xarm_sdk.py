@@ -263,3 +263,24 @@ def test_commands_before_connect_are_refused():
         backend.send_pose_target(Pose(np.zeros(3), np.eye(3)))
     with pytest.raises(BackendError, match='no robot ip'):
         XArmSdkBackend(BackendOptions(clock_ns=lambda: 0, arm_joints=DEFAULT_ARM_JOINTS)).connect()
+
+
+def test_the_recording_double_matches_the_real_sdk_signatures():
+    """Every method the double offers exists on the real ``XArmAPI`` and takes parameters of the same
+    names in the same order, so a call the backend makes against the double binds against the SDK."""
+    import inspect
+
+    from xarm.wrapper import XArmAPI
+
+    for name, method in inspect.getmembers(RecordingXArmAPI, inspect.isfunction):
+        if name.startswith('_'):
+            continue
+        assert hasattr(XArmAPI, name), f'XArmAPI has no {name}'
+        real = [p for p in inspect.signature(getattr(XArmAPI, name)).parameters.values()
+                if p.kind is not p.VAR_KEYWORD]
+        ours = [p for p in inspect.signature(method).parameters.values() if p.kind is not p.VAR_KEYWORD]
+        real_names = [p.name for p in real]
+        our_names = [p.name for p in ours]
+        assert set(our_names) <= set(real_names), (name, our_names, real_names)
+        # the parameters the double takes appear in the same order in the SDK
+        assert sorted(our_names, key=real_names.index) == our_names, (name, our_names, real_names)
