@@ -310,7 +310,7 @@ def generate(cfg: Config) -> dict[str, int]:
     scale = {'pads': list(PADS), 'taxels_per_pad': GRID * GRID, 'scale': taxels.scale.tolist()}
     (cfg.output / 'scale.yaml').write_text(
         '# Per-channel scale of /vt/taxels/raw, microtesla per unit: normalized = clip(raw / scale, -1, 1).\n'
-        '# scale[pad][taxel][axis]: pads in `pads` order, taxel index r*cols+c, pad-frame axes x, y, z.\n'
+        '# scale[pad][taxel][axis]: pads in `pads` order, taxel index r*cols+c, x, y, z in the axes the driver publishes (the chip axes, which the rig file `axes` entry maps to the pad frame).\n'
         + yaml.safe_dump(scale, default_flow_style=None, sort_keys=False, width=120)
     )
     write_readme(cfg, counts)
@@ -341,7 +341,7 @@ The external camera_info carries the factory intrinsics of an Intel RealSense D4
 source, dash-robotics/perception, and a licence note: the numbers are measured values only). The wrist
 camera_info is that K scaled to 424x240: a stand-in, not a calibration. `scale.yaml` is the
 per-channel scale between `/vt/taxels/raw` and `/vt/taxels`: `normalized = clip(raw / scale, -1, 1)`,
-indexed `scale[pad][taxel][axis]` (pads in its `pads` order, taxel index r*cols+c, pad-frame x, y, z).
+indexed `scale[pad][taxel][axis]` (pads in its `pads` order, taxel index r*cols+c, x, y, z in the axes the driver publishes: the chip's).
 Log times are the header stamps plus a fixed latency per stream (cameras 12 / 9 ms, joints 2 ms,
 taxels 3 ms).
 

@@ -1,5 +1,5 @@
 # Per-channel scale of /vt/taxels/raw, microtesla per unit: normalized = clip(raw / scale, -1, 1).
-# scale[pad][taxel][axis]: pads in `pads` order, taxel index r*cols+c, pad-frame axes x, y, z.
+# scale[pad][taxel][axis]: pads in `pads` order, taxel index r*cols+c, x, y, z in the axes the driver publishes (the chip axes, which the rig file `axes` entry maps to the pad frame).
 pads: [left, right]
 taxels_per_pad: 9
 scale:

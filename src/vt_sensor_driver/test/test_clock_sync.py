@@ -1,0 +1,86 @@
+"""Device-time -> host-time mapping: jitter rejection, drift, wraps and resets (synthetic clocks)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vt_sensor_driver.clock_sync import ClockSync, to_node_clock
+
+RATE_HZ = 100.0
+FLOOR_NS = 300_000  # 0.3 ms: the fixed part of the link latency
+
+
+def simulate(seconds: float, drift_ppm: float = 0.0, start_device_us: int = 5_000_000, seed: int = 0,
+             sync: ClockSync | None = None, t0_ns: int = 10**12) -> tuple[ClockSync, np.ndarray, np.ndarray, np.ndarray]:
+    """Return (sync, true sample times, receive times, stamps), host monotonic ns."""
+    rng = np.random.default_rng(seed)
+    sync = sync or ClockSync()
+    n = int(seconds * RATE_HZ)
+    true = t0_ns + (np.arange(n) * 1e9 / RATE_HZ).astype(np.int64)
+    jitter = rng.exponential(800_000, n).astype(np.int64)  # mean 0.8 ms
+    jitter[rng.random(n) < 0.02] += 8_000_000  # and a few 8 ms USB stalls
+    receive = true + FLOOR_NS + jitter
+    device = (start_device_us + ((true - t0_ns) / 1000 * (1 + drift_ppm * 1e-6)).astype(np.int64)) % 2**32
+    stamps = np.array([sync.map(int(d), int(r)) for d, r in zip(device, receive, strict=True)])
+    return sync, true, receive, stamps
+
+
+def test_stamps_reject_link_jitter() -> None:
+    _, true, receive, stamps = simulate(6.0)
+    settled = slice(int(RATE_HZ), None)  # after the first second
+    naive_error = receive[settled] - true[settled]
+    error = stamps[settled] - true[settled]
+    assert np.all(stamps <= receive)  # never later than the bytes arrived
+    assert np.std(naive_error) > 1_000_000  # the receive times jitter by > 1 ms ...
+    assert np.std(error) < 30_000  # ... the stamps by < 30 us
+    assert abs(np.median(error) - FLOOR_NS) < 100_000  # and sit on the latency floor
+
+
+def test_drift_is_followed() -> None:
+    sync, true, _, stamps = simulate(10.0, drift_ppm=400.0)
+    error = stamps[int(2 * RATE_HZ):] - true[int(2 * RATE_HZ):]
+    assert abs(sync.drift_ppm - 400.0) < 40.0
+    assert np.ptp(error - np.median(error)) < 200_000  # < 0.2 ms although the clocks part by 4 ms
+    assert sync.resets == 0
+
+
+def test_device_time_wrap_is_seamless() -> None:
+    start = 2**32 - 1_500_000  # wraps 1.5 s in
+    sync, true, _, stamps = simulate(4.0, start_device_us=start)
+    assert sync.resets == 0
+    gaps = np.diff(stamps[int(RATE_HZ):])  # after the first second's warm-up; the wrap is at 1.5 s
+    assert np.all(np.abs(gaps - 10_000_000) < 100_000)  # 100 Hz stamps straight through the wrap
+
+
+def test_device_time_going_backwards_restarts_the_estimate() -> None:
+    sync = ClockSync()
+    for i in range(50):
+        sync.map(10_000_000 + i * 10_000, 10**12 + i * 10_000_000 + 500_000)
+    stamp = sync.map(1_000, 10**12 + 50 * 10_000_000 + 400_000)  # rebooted: time near 0
+    assert sync.resets == 1
+    assert stamp == 10**12 + 50 * 10_000_000 + 400_000  # a fresh estimate: its own receive time
+
+
+def test_forward_jump_and_long_silence_restart_the_estimate() -> None:
+    sync = ClockSync()
+    sync.map(0, 10**12)
+    sync.map(10_000, 10**12 + 10_000_000)
+    sync.map(10_000 + 30_000_000, 10**12 + 20_000_000)  # device 30 s ahead after 10 ms of host time
+    assert sync.resets == 1
+    sync.map(10_000 + 30_010_000, 10**12 + 30_000_000)
+    sync.map(5_000, 10**12 + 30_000_000 + 3 * 3600 * 10**9)  # 3 h of silence: a wrap cannot be told
+    assert sync.resets == 2
+
+
+def test_explicit_reset_counts_only_after_data() -> None:
+    sync = ClockSync()
+    sync.reset()
+    assert sync.resets == 0
+    sync.map(1, 2)
+    sync.reset()
+    assert sync.resets == 1 and sync.offset_ns is None
+
+
+def test_to_node_clock() -> None:
+    # sampled 2 ms before the paired reading: 2 ms before the node time of that reading
+    assert to_node_clock(1_000_000_000, 1_002_000_000, 1_700_000_000_000_000_000) == 1_699_999_999_998_000_000

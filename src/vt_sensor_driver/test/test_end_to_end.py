@@ -1,0 +1,204 @@
+"""Fake device -> real pty -> DriverNode (real-time executor) -> probe, for every fault class.
+
+The fake's ledger says which frames went out intact; a correct driver publishes exactly those,
+in order, with their exact readings (``baseline_samples: 0``, factor 1: counts arrive
+unchanged), and never anything else; its counters must match what was injected.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vt_msgs_py.convert import stamp_to_ns
+from vt_sensor_driver.fake_device import FakeDevice, Faults, FrameRecord, intact
+
+RATE_HZ = 500.0
+
+
+def run(harness, tmp_path: Path, faults: Faults, protocol: str = 'vt1', seconds: float = 1.0,
+        rate_hz: float = RATE_HZ, seed: int = 7, drain: bool = True):
+    device = FakeDevice(protocol, 2, 9, rate_hz=rate_hz, faults=faults, seed=seed, link=str(tmp_path / 'ttyVT'))
+    device.open()
+    h = harness({'port': device.path, 'protocol': protocol, 'baseline_samples': 0})
+    assert h.spin_until(lambda: h.node.reader.connected), 'driver never connected'
+    device.start()  # after the connect: pyserial flushes the input on open
+    h.spin_for(seconds)
+    # on a loaded machine the fake may fall behind its schedule: keep going until it sent its frames
+    h.spin_until(lambda: device.counters['frames'] >= 0.9 * seconds * rate_hz, 10.0)
+    device.stop_streaming()
+    expected = intact(device.ledger)
+    if drain:
+        h.spin_until(lambda: len(h.raw) >= len(expected), 3.0)
+    h.spin_until(lambda: h.node.reader.reconnects >= device.counters['reopens'], 2.0)  # the last new pty
+    h.spin_for(0.1)
+    device.close()
+    h.node.reader.stop()
+    return h, device
+
+
+def published_equals(h, records: list[FrameRecord]) -> None:
+    got = h.readings()
+    assert len(got) == len(records), f'published {len(got)}, expected {len(records)}'
+    for i, (reading, record) in enumerate(zip(got, records, strict=True)):
+        assert np.array_equal(reading, record.readings), f'sample {i} (seq {record.seq}) differs'
+
+
+def gaps_and_drops(ledger: list[FrameRecord]) -> tuple[int, int]:
+    """Expected resyncs and seq drops, up to the last intact frame."""
+    last = max(i for i, r in enumerate(ledger) if not r.fault)
+    first = min(i for i, r in enumerate(ledger) if not r.fault)
+    gaps, in_gap = 0, False
+    for record in ledger[: last + 1]:
+        if (record.garbage_before or record.fault) and not in_gap:
+            gaps, in_gap = gaps + 1, True
+        if not record.fault:
+            in_gap = False
+    drops = sum(1 for r in ledger[first : last + 1] if r.fault)
+    return gaps, drops
+
+
+def test_clean_stream(harness, tmp_path: Path) -> None:
+    h, device = run(harness, tmp_path, Faults())
+    assert device.counters['overflow'] == 0
+    published_equals(h, device.ledger)
+    stats = h.node.parser.stats
+    assert stats.resyncs == 0 and stats.bytes_discarded == 0 and not stats.rejected
+    assert h.node.sequence.dropped == 0
+
+
+def test_garbage(harness, tmp_path: Path) -> None:
+    h, device = run(harness, tmp_path, Faults(garbage=0.15))
+    assert device.counters['overflow'] == 0 and device.counters['garbage_bursts'] > 30
+    published_equals(h, intact(device.ledger))
+    stats = h.node.parser.stats
+    assert stats.resyncs == device.counters['garbage_bursts']
+    assert stats.bytes_discarded == device.counters['garbage_bytes']
+    assert h.node.sequence.dropped == 0
+
+
+def _expected_reasons(ledger: list[FrameRecord]) -> dict[str, int]:
+    reasons = {'crc': 0, 'layout': 0, 'reserved_flags': 0, 'bad_version': 0}
+    for record in ledger:
+        if record.fault != 'bit_flip':
+            continue
+        byte, bit = record.detail
+        if byte in (0, 1):
+            continue  # the sync is gone: skipped as noise, no rejection
+        reason = {2: 'bad_version', 3: 'layout', 4: 'layout'}.get(byte)
+        if byte == 5:
+            reason = 'crc' if bit in (0, 1) else 'reserved_flags'
+        reasons[reason or 'crc'] += 1
+    return reasons
+
+
+def test_bit_flips(harness, tmp_path: Path) -> None:
+    h, device = run(harness, tmp_path, Faults(bit_flips=0.15))
+    assert device.counters['bit_flip'] > 30
+    published_equals(h, intact(device.ledger))
+    gaps, drops = gaps_and_drops(device.ledger)
+    stats = h.node.parser.stats
+    assert h.node.sequence.dropped == drops
+    assert stats.resyncs == gaps
+    expected = _expected_reasons(device.ledger[: max(i for i, r in enumerate(device.ledger) if not r.fault)])
+    for reason in ('crc', 'layout', 'reserved_flags'):
+        assert stats.rejected.get(reason, 0) == expected[reason], reason
+    assert stats.rejected.get('bad_version', 0) >= expected['bad_version']
+
+
+@pytest.mark.parametrize('fault', ['drop_bytes', 'truncate'])
+def test_dropped_bytes_and_truncated_frames(harness, tmp_path: Path, fault: str) -> None:
+    h, device = run(harness, tmp_path, Faults(**{fault: 0.15}, garbage=0.05))
+    assert device.counters[fault] > 30
+    published_equals(h, intact(device.ledger))
+    gaps, drops = gaps_and_drops(device.ledger)
+    assert h.node.sequence.dropped == drops
+    assert h.node.parser.stats.resyncs == gaps
+    assert sum(h.node.parser.stats.rejected.values()) >= 1
+
+
+def test_disconnect_and_reconnect_without_restart(harness, tmp_path: Path) -> None:
+    h, device = run(harness, tmp_path, Faults(disconnect_every_s=0.4, reconnect_after_s=0.1, bit_flips=0.05),
+                    seconds=1.5, rate_hz=300.0, drain=False)
+    disconnects = device.counters['disconnects']
+    assert disconnects >= 2 and device.counters['reopens'] >= disconnects - 1
+    assert h.node.reader.disconnects == disconnects  # every vanishing was noticed ...
+    assert h.node.reader.reconnects == device.counters['reopens']  # ... and every new pty reconnected
+    good = intact(device.ledger)
+    index = {r.readings.tobytes(): i for i, r in enumerate(device.ledger) if not r.fault}
+    positions = [index.get(reading.tobytes()) for reading in h.readings()]
+    assert None not in positions, 'published a sample the device never sent intact'
+    assert positions == sorted(positions)  # in order, no duplicates
+    seqs = [device.ledger[p].seq for p in positions]
+    assert h.node.sequence.dropped == sum(b - a - 1 for a, b in zip(seqs, seqs[1:], strict=False))
+    # samples came through in every connection, not just the first: split the ledger at the
+    # disconnected runs; every connection but the last (which may end before the driver is back)
+    segments, current = [], []
+    for i, record in enumerate(device.ledger):
+        if record.fault == 'disconnected':
+            if current:
+                segments.append(current)
+            current = []
+        else:
+            current.append(i)
+    assert len(segments) >= disconnects
+    for segment in segments:
+        assert any(segment[0] <= p <= segment[-1] for p in positions), f'nothing published from {segment[0]}..'
+    assert len(positions) > 0.4 * len(good)
+
+
+def test_clock_drift_is_taken_out_of_the_stamps(harness, tmp_path: Path) -> None:
+    wall_minus_mono = time.time_ns() - time.monotonic_ns()
+    h, device = run(harness, tmp_path, Faults(clock_drift_ppm=600.0), seconds=3.0, rate_hz=200.0)
+    assert time.time_ns() - time.monotonic_ns() - wall_minus_mono < 200_000  # the wall clock did not step
+    published_equals(h, device.ledger)
+    stamps = np.array([stamp_to_ns(m.header.stamp) for m in h.raw])
+    truth = np.array([r.sample_ns for r in device.ledger]) + wall_minus_mono
+    error = (stamps - truth)[int(1.5 * 200):]  # after the estimator settled
+    device_drift_ns = 600e-6 * 3e9  # 1.8 ms: what uncorrected device time would be off by
+    spread = np.percentile(error, 99.5) - np.percentile(error, 0.5)
+    assert spread < 0.25 * device_drift_ns
+    assert abs(np.median(error)) < 1_000_000
+    assert abs(h.node.clock.drift_ppm - 600.0) < 120.0
+    assert np.all(np.diff(stamps) >= 0)  # never backwards (a refit may not move a stamp before its predecessor)
+
+
+def test_device_time_and_seq_wrap_on_the_wire(harness, tmp_path: Path) -> None:
+    device = FakeDevice('vt1', 2, 9, rate_hz=RATE_HZ, link=str(tmp_path / 'ttyVT'), start_seq=2**32 - 100,
+                        start_device_time_us=2**32 - 150_000)
+    device.open()
+    h = harness({'port': device.path, 'baseline_samples': 0})
+    assert h.spin_until(lambda: h.node.reader.connected)
+    device.start()
+    h.spin_for(0.6)
+    device.stop_streaming()
+    h.spin_until(lambda: len(h.raw) >= len(device.ledger))
+    device.close()
+    published_equals(h, device.ledger)
+    assert h.node.sequence.resets == 0 and h.node.sequence.dropped == 0 and h.node.clock.resets == 0
+    assert device.ledger[-1].seq < 1000 and device.ledger[-1].device_time_us < 10**6  # both wrapped
+    stamps = np.array([stamp_to_ns(m.header.stamp) for m in h.raw])
+    truth = np.array([r.sample_ns for r in device.ledger])
+    assert np.ptp((np.diff(stamps) - np.diff(truth))[50:]) < 300_000  # the wrap leaves no step in the stamps
+
+
+@pytest.mark.parametrize('protocol', ['csv', 'anyskin'])
+def test_text_and_anyskin_streams_with_garbage(harness, tmp_path: Path, protocol: str) -> None:
+    """No checksum here: every sample published must be one the device sent intact, and every
+    intact sample that no noise touched must be published."""
+    h, device = run(harness, tmp_path, Faults(garbage=0.1), protocol=protocol, seconds=0.8, drain=False)
+    h_readings = h.readings()
+    assert device.counters['garbage_bursts'] > 10
+    sent = {r.readings.astype(np.float32).tobytes() if protocol == 'anyskin' else r.readings.tobytes(): i
+            for i, r in enumerate(device.ledger)}
+    positions = [sent.get(r.astype(np.float32).tobytes() if protocol == 'anyskin' else r.tobytes()) for r in h_readings]
+    assert None not in positions and positions == sorted(positions)
+    untouched = {i for i, r in enumerate(device.ledger) if not r.fault and not r.garbage_before}
+    if protocol == 'anyskin':  # the trailer resync also recovers the sample right after noise
+        untouched |= {i for i, r in enumerate(device.ledger) if not r.fault and b'\r\n' not in r.garbage}
+    missing = untouched - set(positions)
+    assert not missing or max(missing) >= len(device.ledger) - 2, f'lost untouched samples {sorted(missing)[:5]}'
+    assert h.node.parser.stats.resyncs >= 1

@@ -1,0 +1,153 @@
+"""Device time -> host time: stamps that carry the device's sampling instant, not USB jitter.
+
+A frame reaches the host some time after the device sampled it: a fixed floor (UART, USB
+frames, driver) plus jitter (USB polling, scheduler). For each frame we know the device time
+``d`` (microseconds, uint32, wraps every ~71.6 min) and the host receive time ``r`` on the
+monotonic clock, so ``r - d`` is the clock offset plus that frame's latency. The smallest
+values of ``r - d`` are the frames that had the floor latency; following them gives the
+offset without the jitter (the standard minimum filter, as in NTP/PTP servo front ends).
+
+:class:`ClockSync` keeps the minimum of ``r - d`` per bucket of device time (0.5 s) over a
+sliding window (a few seconds) and fits a straight line through those minima, so a device
+crystal that runs fast or slow (tens of ppm) is followed without lag. A frame is stamped at
+``d + offset(d)``, never later than its receive time.
+
+Restart rules (counted in :attr:`ClockSync.resets`): device time went backwards, jumped
+forward more than the host clock advanced (plus a tolerance), or so much host time passed that
+a wrap cannot be told from none; the caller also calls :meth:`ClockSync.reset` when the
+sequence counter says the device restarted. Only ``time.monotonic_ns`` values go in; mapping
+onto the node's clock is :func:`to_node_clock`.
+"""
+
+from __future__ import annotations
+
+import collections
+
+DEVICE_TIME_MODULUS = 2**32  # microseconds
+_HALF = 2**31
+
+
+class ClockSync:
+    """Running estimate of ``host_monotonic - device_time``; one instance per device stream.
+
+    :param window_s: how much device time the line fit looks back over, seconds.
+    :param bucket_s: device time per minimum bucket, seconds.
+    :param reset_tolerance_s: a forward jump of device time larger than the host's elapsed
+        time by more than this restarts the estimate, seconds.
+    :param max_drift_ppm: the fitted drift is clipped to ±this, parts per million.
+    """
+
+    def __init__(
+        self,
+        window_s: float = 8.0,
+        bucket_s: float = 0.5,
+        reset_tolerance_s: float = 0.25,
+        max_drift_ppm: float = 1000.0,
+    ) -> None:
+        if not (0 < bucket_s < window_s):
+            raise ValueError(f'need 0 < bucket_s < window_s, got bucket_s={bucket_s}, window_s={window_s}')
+        self._bucket_ns = int(bucket_s * 1e9)
+        self._buckets: collections.deque[tuple[int, int]] = collections.deque(maxlen=max(2, int(window_s / bucket_s)))
+        self._tolerance_us = reset_tolerance_s * 1e6
+        self._max_drift = max_drift_ppm * 1e-6
+        self.resets = 0
+        self._init_state()
+
+    def _init_state(self) -> None:
+        self._last_device_us: int | None = None
+        self._last_receive_ns = 0
+        self._device_ns = 0  # unwrapped device time since the last reset
+        self._buckets.clear()
+        self._bucket_start_ns = 0
+        self._bucket_min: tuple[int, int] | None = None  # (device_ns, offset_ns) of the bucket's minimum
+        self._all_min_ns: int | None = None
+        self._fit: tuple[int, float, float] | None = None  # (reference device_ns, offset at ref, slope)
+        self.offset_ns: int | None = None
+        self.latency_ns = 0
+
+    def reset(self) -> None:
+        """Forget everything (device reset, reconnect to another device); counted in ``resets``."""
+        if self._last_device_us is not None:
+            self.resets += 1
+        self._init_state()
+
+    @property
+    def drift_ppm(self) -> float:
+        """How fast the device clock runs against the host's, ppm (from the fit; 0 before one)."""
+        return -self._fit[2] * 1e6 if self._fit else 0.0
+
+    def map(self, device_time_us: int, receive_ns: int) -> int:
+        """Return the host monotonic time (ns) at which the device sampled this frame.
+
+        :param device_time_us: the frame's device time, microseconds, 0..2**32-1.
+        :param receive_ns: ``time.monotonic_ns()`` when the frame's bytes were read.
+        """
+        if self._last_device_us is None:
+            self._device_ns = device_time_us * 1000
+            self._bucket_start_ns = self._device_ns
+        else:
+            delta_us = (device_time_us - self._last_device_us) % DEVICE_TIME_MODULUS
+            elapsed_us = (receive_ns - self._last_receive_ns) / 1000
+            allowance = self._tolerance_us + self._max_drift * max(elapsed_us, 0.0)
+            if delta_us >= _HALF or elapsed_us >= _HALF or delta_us > elapsed_us + allowance:
+                self.reset()
+                return self.map(device_time_us, receive_ns)
+            self._device_ns += delta_us * 1000
+        self._last_device_us = device_time_us
+        self._last_receive_ns = receive_ns
+        device_ns = self._device_ns
+        raw = receive_ns - device_ns
+        self._add_minimum(device_ns, raw)
+        offset = self._predict(device_ns)
+        if raw < offset:
+            offset = raw  # faster than the estimate: the estimate was high
+        self.offset_ns = offset
+        self.latency_ns = raw - offset
+        return device_ns + offset
+
+    def _add_minimum(self, device_ns: int, raw: int) -> None:
+        if self._all_min_ns is None or raw < self._all_min_ns:
+            self._all_min_ns = raw
+        if device_ns - self._bucket_start_ns >= self._bucket_ns and self._bucket_min is not None:
+            self._buckets.append(self._bucket_min)
+            self._bucket_min = None
+            self._bucket_start_ns = device_ns
+            self._refit()
+        if self._bucket_min is None or raw < self._bucket_min[1]:
+            self._bucket_min = (device_ns, raw)
+
+    def _refit(self) -> None:
+        """Fit the offset line to the bucket minima (least-squares slope; needs two buckets)."""
+        if len(self._buckets) < 2:
+            return
+        reference = self._buckets[-1][0]
+        xs = [(d - reference) / 1e9 for d, _ in self._buckets]
+        ys = [float(o - self._buckets[-1][1]) for _, o in self._buckets]
+        count = len(xs)
+        mean_x, mean_y = sum(xs) / count, sum(ys) / count  # seconds, ns
+        sxx = sum((x - mean_x) ** 2 for x in xs)
+        if sxx <= 0:
+            return
+        slope = sum((x - mean_x) * (y - mean_y) for x, y in zip(xs, ys, strict=True)) / sxx / 1e9  # ns per ns
+        slope = max(-self._max_drift, min(self._max_drift, slope))
+        # The lower support line with that slope: every bucket minimum lies on or above it, so
+        # near-floor frames are stamped by the line rather than by their own (noisier) receive time.
+        intercept = min(y - slope * 1e9 * x for x, y in zip(xs, ys, strict=True)) + self._buckets[-1][1]
+        self._fit = (reference, intercept, slope)
+
+    def _predict(self, device_ns: int) -> int:
+        if self._fit is None:
+            return self._all_min_ns  # type: ignore[return-value]
+        reference, intercept, slope = self._fit
+        return int(round(intercept + slope * (device_ns - reference)))
+
+
+def to_node_clock(sample_monotonic_ns: int, receive_monotonic_ns: int, receive_node_ns: int) -> int:
+    """Carry a monotonic-clock instant onto the node's clock through one paired reading.
+
+    :param sample_monotonic_ns: the instant to convert (from :meth:`ClockSync.map`).
+    :param receive_monotonic_ns: ``time.monotonic_ns()`` read together with ``receive_node_ns``.
+    :param receive_node_ns: the node clock (``ctx.now_ns()``) at the same moment.
+    :return: the instant on the node clock, ns (ROS time on the robot).
+    """
+    return receive_node_ns - (receive_monotonic_ns - sample_monotonic_ns)
