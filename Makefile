@@ -4,7 +4,7 @@
 PYTHON ?= python3
 VENV := .venv
 VENV126 := .venv-numpy126
-PACKAGES := vt_msgs_py vt_runtime vt_sensor_driver vt_overlay vt_policy_bridge vt_sim vt_dataset
+PACKAGES := vt_msgs_py vt_runtime vt_sensor_driver vt_overlay vt_policy_bridge vt_sim vt_dataset vt_pad_mold
 PACKAGES126 := vt_msgs_py vt_runtime vt_overlay
 # The message, kinematics and overlay tests, repeated on numpy 1.26 (the robot's numpy).
 TESTS126 := src/vt_msgs_py/test src/vt_overlay/test
@@ -38,7 +38,7 @@ venv: $(VENV)/.stamp
 venv126: $(VENV126)/.stamp
 
 demo: venv
-	$(VENV)/bin/python -m vt_runtime.demo
+	$(VENV)/bin/python -m vt_sim.demo
 
 lint: venv
 	$(VENV)/bin/ruff check src tests benchmarks
