@@ -1,0 +1,169 @@
+"""Replay marginal cost per camera frame: ours beside a plain copy and a naive replay, one run.
+
+A synthetic recording is written to a memory-backed folder (/dev/shm when it exists): 640x480
+rgb8 Images at 30 Hz (a moving scene with sensor noise) with CameraInfo, the arm's and the gripper's JointStates in separate
+messages at 100 Hz, normalized 2x9 TaxelArrays at 100 Hz (rosbag2 layout, zstd chunks as the
+recorder writes them). Three ways to process it, each writing a new bag with the same writer:
+
+* copy: read every message and write it back unchanged (``write_raw``): the floor of any replay;
+* ours: ``vt_overlay.replay`` with multi_arrows (all input topics copied, the overlay topic added);
+* naive: decode every message, draw each frame on a full-frame layer, ``cv2.addWeighted`` it over
+  the frame, build and serialize a new Image message, copy the rest.
+
+The marginal cost per frame is (time for 2N frames - time for N frames) / N, so start-up
+(imports, URDF, first chunk) cancels out. Times are this process's CPU time (best of
+``--repeats``), so other processes on a shared machine do not count. Targets (issue 4): ours <= 1.5 x copy and <= 0.7 x naive.
+
+    .venv/bin/python benchmarks/bench_overlay_replay.py [--frames 150]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from vt_msgs_py.bag import BagWriter, open_bag
+from vt_msgs_py.convert import (
+    CameraIntrinsics,
+    dict_to_joint_state,
+    image_to_numpy,
+    intrinsics_to_camera_info,
+    numpy_to_image,
+    numpy_to_taxels,
+    taxels_to_numpy,
+)
+from vt_overlay.canvas import Canvas, draw_op
+from vt_overlay.kinematics import RobotModel
+from vt_overlay.overlay_engine import OverlayEngine
+from vt_overlay.renderers import RENDERERS
+from vt_overlay.replay import ReplayJob, replay_job
+from vt_overlay.rig import load_rig
+
+ROOT = Path(__file__).resolve().parents[1]
+RIG = ROOT / 'config' / 'rig' / 'xarm7_d435.yaml'
+IMAGE = '/camera/external/color/image_raw'
+INFO = '/camera/external/color/camera_info'
+Q_READY = np.array([0.0, -0.3, 0.0, 0.6, 0.0, 0.9, 0.0])
+START = 1_700_000_000_000_000_000
+
+
+def make_recording(folder: Path, frames: int) -> None:
+    """``frames`` camera frames at 30 Hz with 100 Hz joints and taxels, in log-time order (zstd chunks)."""
+    rng = np.random.default_rng(0)
+    base = cv2.GaussianBlur(rng.integers(0, 255, (480, 640, 3), dtype=np.uint8), (0, 0), 2)
+    k = np.array([[616.82, 0, 321.82], [0, 616.61, 239.91], [0, 0, 1]])
+    intrinsics = CameraIntrinsics(640, 480, k, np.zeros(5), 'plumb_bob', 'external')
+    duration = int(frames * 1e9 / 30)
+    events = [(i * 33_333_333, 'image') for i in range(frames)] + [(i * 10_000_000, 'fast') for i in range(duration // 10_000_000)]
+    with BagWriter(folder) as bag:
+        for t, kind in sorted(events):
+            stamp = START + t
+            if kind == 'image':
+                # a moving scene with sensor noise, so that no two frames share long byte runs (as on a camera)
+                frame = np.roll(base, (t // 33_333_333) % 640, axis=1)
+                frame = cv2.add(frame, rng.integers(0, 4, frame.shape, dtype=np.uint8))
+                bag.write(IMAGE, numpy_to_image(frame, 'rgb8', stamp, 'external'), stamp + 12_000_000)
+                bag.write(INFO, intrinsics_to_camera_info(intrinsics, stamp), stamp + 12_000_000)
+                continue
+            q = Q_READY + 0.05 * np.sin(t / 1e9 + np.arange(7))
+            bag.write('/joint_states', dict_to_joint_state(dict(zip([f'joint{j}' for j in range(1, 8)], q.tolist(), strict=True)), stamp), stamp + 2_000_000)
+            bag.write('/joint_states', dict_to_joint_state({'drive_joint': 0.3}, stamp), stamp + 2_000_000)
+            readings = np.clip(rng.normal(0, 0.3, (2, 9, 3)), -1, 1)
+            bag.write('/vt/taxels', numpy_to_taxels(readings, ['left', 'right'], True, stamp), stamp + 3_000_000)
+
+
+COMPRESSION = 'zstd'
+
+
+def copy(src: Path, dst: Path) -> None:
+    with BagWriter(dst, compression=COMPRESSION) as bag:
+        for msg in open_bag(src):
+            bag.write_raw(msg.topic, msg.msgtype, msg.data, msg.log_time_ns, msg.publish_time_ns)
+
+
+def ours(src: Path, dst: Path) -> None:
+    replay_job(ReplayJob(src, {'multi_arrows': dst}, RIG, compression=COMPRESSION))
+
+
+def naive(src: Path, dst: Path) -> None:
+    """Decode everything, full-frame layer + addWeighted, serialize a new Image: the obvious replay."""
+    rig = load_rig(RIG)
+    engine = OverlayEngine(rig, RobotModel.from_file(rig.robot.urdf))
+    overlay = rig.cameras[0].overlay_topic
+    with BagWriter(dst, compression=COMPRESSION) as bag:
+        for msg in open_bag(src):
+            decoded = msg.decode()
+            bag.write(msg.topic, decoded, msg.log_time_ns, msg.msgtype)
+            if msg.topic == '/joint_states':
+                engine.joints.update_msg(decoded)
+            elif msg.topic == '/vt/taxels':
+                engine.add_taxels(taxels_to_numpy(decoded))
+            elif msg.topic == IMAGE:
+                frame = np.array(image_to_numpy(decoded))
+                stamp = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
+                view, status = engine.frame_view('external', 640, 480, stamp)
+                if view is not None:
+                    canvas = Canvas(frame, 'rgb8')
+                    for layer in RENDERERS['multi_arrows'](canvas, view, engine._render_settings):
+                        full = frame.copy()
+                        for _, ops in layer.groups:
+                            for op in ops:
+                                draw_op(full, op)
+                        cv2.addWeighted(full, layer.alpha, frame, 1.0 - layer.alpha, 0.0, dst=frame)
+                bag.write(overlay, numpy_to_image(frame, 'rgb8', stamp, decoded.header.frame_id), msg.log_time_ns)
+
+
+def timed(fn, src: Path, work: Path, repeats: int) -> float:
+    best = float('inf')
+    for r in range(repeats):
+        dst = work / f'{fn.__name__}_{src.name}_{r}'
+        t0 = time.process_time()
+        fn(src, dst)
+        best = min(best, time.process_time() - t0)
+        shutil.rmtree(dst)
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--frames', type=int, default=150, help='frames of the short recording (the long one has twice as many)')
+    parser.add_argument('--repeats', type=int, default=3, help='runs per measurement; the fastest counts')
+    parser.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'),
+                        help='chunk compression of the recording and of all three outputs (default zstd, as recorded)')
+    args = parser.parse_args()
+    global COMPRESSION
+    COMPRESSION = args.compression
+    if hasattr(os, 'sched_setaffinity'):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    cv2.setNumThreads(1)
+    shm = Path('/dev/shm')
+    work = Path(tempfile.mkdtemp(prefix='overlay-replay-bench-', dir=shm if shm.is_dir() else None))
+    try:
+        short, long = work / 'short', work / 'long'
+        make_recording(short, args.frames)
+        make_recording(long, 2 * args.frames)
+        ours(short, work / 'warm')  # imports, caches
+        results = {}
+        for fn in (copy, ours, naive):
+            results[fn.__name__] = (timed(fn, long, work, args.repeats) - timed(fn, short, work, args.repeats)) / args.frames * 1e3
+        out = sys.stdout
+        out.write(f'replay marginal cost per 640x480 frame (multi_arrows, {args.frames} vs {2 * args.frames} frames,'
+                  f' {COMPRESSION} outputs, CPU time, {work}):\n')
+        for name, ms in results.items():
+            out.write(f'  {name:6s} {ms:7.3f} ms/frame\n')
+        out.write(f'  ours / copy  = {results["ours"] / results["copy"]:.2f} (target <= 1.5)\n')
+        out.write(f'  ours / naive = {results["ours"] / results["naive"]:.2f} (target <= 0.7)\n')
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,53 @@
+# The simulated rig (vt_sim): the same rig-file contract as a real rig (DESIGN.md), and the only
+# description of pads and cameras the simulator uses. vt_sim builds its MuJoCo model from this file
+# and the URDF it names, so the overlay's Pinocchio model and the simulated bodies share every frame.
+#
+# Pads: on the inner faces of the xArm finger tips (finger mesh bbox: inner face at y = -/+0.0260032 m in
+# the finger frame); origin = centre of the pad's contact surface, z = outward normal (towards the
+# object), x = towards the fingertip (finger +z). Readings are published in pad axes (axes: identity).
+# Cameras: ideal pinholes (D = 0). external = a D435's factory K scaled to 320x240, in front of the robot and
+# to its left, so the pads' normals (the closing axis) run across the image; wrist = 224x224 on
+# link_eef, looking past the fingertips.
+robot:
+  urdf: ../urdf/xarm7_vt.urdf
+  base_frame: link_base
+  joint_state_topic: /joint_states
+sensor:
+  taxel_topic: /vt/taxels
+  layout: {rows: 3, cols: 3, pitch: 0.009}
+  pads:
+    - {name: left, link: left_finger, xyz: [0.0, -0.0260032, 0.045], rpy: [1.5707963267948966, -1.5707963267948966, 0.0],
+       color: [0, 200, 255]}
+    - {name: right, link: right_finger, xyz: [0.0, 0.0260032, 0.045], rpy: [-1.5707963267948966, -1.5707963267948966, 0.0],
+       color: [255, 0, 160]}
+cameras:
+  - name: external
+    image_topic: /camera/external/color/image_raw
+    info_topic: /camera/external/color/camera_info
+    intrinsics:
+      width: 320
+      height: 240
+      K: [308.412, 0.0, 160.660, 0.0, 308.305, 119.706, 0.0, 0.0, 1.0]
+      D: [0.0, 0.0, 0.0, 0.0, 0.0]
+      distortion_model: plumb_bob
+    parent: link_base
+    xyz: [0.88, 0.3, 0.32]
+    rpy: [-1.9567498249721564, 0.0, 2.129395642138459]
+  - name: wrist
+    image_topic: /camera/wrist/color/image_raw
+    info_topic: /camera/wrist/color/camera_info
+    intrinsics:
+      width: 224
+      height: 224
+      K: [150.0, 0.0, 111.5, 0.0, 150.0, 111.5, 0.0, 0.0, 1.0]
+      D: [0.0, 0.0, 0.0, 0.0, 0.0]
+      distortion_model: plumb_bob
+    parent: link_eef
+    xyz: [0.075, 0.0, 0.035]
+    rpy: [-0.4506613260806336, 0.0, 1.5707963267948966]
+overlay:
+  variant: avg_arrow
+  sigma: 1.0
+  lambda: 0.05         # metres of arrow per unit reading: the sim grasp reads ~1, so 5 cm arrows
+  alpha: 0.8
+  threshold: 0.05

@@ -1,0 +1,57 @@
+"""Frames in and out: the input's kind, encoding and header come back; the raw-CDR fast path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vt_msgs_py.convert import compressed_to_numpy, image_to_numpy, numpy_to_compressed, numpy_to_image
+from vt_msgs_py.errors import ConversionError
+from vt_msgs_py.typestore import deserialize, serialize
+from vt_overlay.image_io import RawImageCdr, decode_frame, encode_frame
+
+
+@pytest.mark.parametrize(('encoding', 'shape', 'dtype'), [
+    ('rgb8', (6, 5, 3), np.uint8), ('mono16', (4, 3), np.uint16), ('bgra8', (2, 7, 4), np.uint8), ('mono8', (3, 3), np.uint8),
+])
+def test_raw_cdr_layout_matches_the_serializer(encoding: str, shape, dtype) -> None:
+    for frame_id in ('', 'a', 'abc', 'camera_optical'):
+        pixels = (np.arange(np.prod(shape)) % 250).astype(dtype).reshape(shape)
+        data = serialize(numpy_to_image(pixels, encoding, 1_735_689_600_123_456_789, frame_id))
+        layout = RawImageCdr.parse(data)
+        assert (layout.stamp_ns, layout.frame_id, layout.encoding) == (1_735_689_600_123_456_789, frame_id, encoding)
+        buffer = bytearray(data)
+        view = layout.pixels(buffer)
+        assert (view == pixels).all()
+        view[...] = 7
+        assert (image_to_numpy(deserialize(bytes(buffer), 'sensor_msgs/msg/Image')) == 7).all()
+
+
+def test_raw_cdr_rejects_truncation_and_skips_undrawable() -> None:
+    data = serialize(numpy_to_image(np.zeros((4, 4, 3), np.uint8), 'rgb8'))
+    with pytest.raises(ConversionError, match='Image CDR'):
+        RawImageCdr.parse(data[:-5])
+    depth = serialize(numpy_to_image(np.zeros((4, 4), np.float32), '32FC1'))
+    assert RawImageCdr.parse(depth) is None
+
+
+def test_image_round_trip_keeps_encoding_and_header() -> None:
+    pixels = np.random.default_rng(0).integers(0, 255, (8, 9, 3), dtype=np.uint8)
+    msg = numpy_to_image(pixels, 'bgr8', 42, 'cam')
+    frame = decode_frame(msg, compressed=False)
+    assert frame.encoding == 'bgr8' and frame.pixels.flags.writeable and frame.drawable
+    frame.pixels[0, 0] = 1
+    assert (image_to_numpy(msg)[0, 0] == pixels[0, 0]).all()  # the input is not changed
+    out = encode_frame(frame)
+    assert (out.encoding, out.width, out.height, out.header.stamp.nanosec, out.header.frame_id) == ('bgr8', 9, 8, 42, 'cam')
+
+
+def test_compressed_round_trip_keeps_codec_and_source_encoding() -> None:
+    rgb = np.zeros((16, 16, 3), np.uint8)
+    rgb[..., 0] = 200  # red in RGB
+    msg = numpy_to_compressed(rgb, 'png', 5, 'wrist', encoding='rgb8')
+    frame = decode_frame(msg, compressed=True)
+    assert frame.encoding == 'bgr8' and frame.codec == 'png' and frame.source_encoding == 'rgb8'
+    out = encode_frame(frame)
+    assert out.format == msg.format == 'rgb8; png compressed bgr8'
+    assert (compressed_to_numpy(out)[..., 2] == 200).all()  # still red after the round trip

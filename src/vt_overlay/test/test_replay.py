@@ -1,0 +1,132 @@
+"""Post-hoc replay of the sample recording, decoded back with rosbags' AnyReader."""
+
+from __future__ import annotations
+
+import collections
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from overlay_testkit import RIG, SAMPLE, URDF
+from rosbags.highlevel import AnyReader
+
+from vt_msgs_py.bag import BagWriter, bag_info, open_bag
+from vt_msgs_py.convert import taxels_to_numpy
+from vt_msgs_py.errors import ConfigError
+from vt_overlay.normalize import Normalizer, load_scale
+from vt_overlay.replay import ReplayJob, output_folders, replay_job
+from vt_overlay.replay_runner import run_replay
+
+EXT_IN, EXT_OUT = '/camera/external/color/image_raw', '/camera/external/color/image_overlay'
+WRIST_IN, WRIST_OUT = '/camera/wrist/color/image_raw/compressed', '/camera/wrist/color/image_overlay/compressed'
+
+
+def read_all(folder: Path) -> dict[str, list]:
+    """Every message of a bag, decoded by rosbags itself: topic -> [(log time, msg)]."""
+    out: dict[str, list] = collections.defaultdict(list)
+    with AnyReader([folder]) as reader:
+        for connection, timestamp, raw in reader.messages():
+            out[connection.topic].append((timestamp, reader.deserialize(raw, connection.msgtype), raw))
+    return out
+
+
+@pytest.fixture(scope='module')
+def replayed(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp('replay') / 'out'
+    folders = output_folders([SAMPLE], ['multi_arrows', 'none'], out)
+    stats = replay_job(ReplayJob(SAMPLE, folders[SAMPLE], RIG, preview_frames=3))
+    return out, stats
+
+
+def test_outputs_hold_every_input_topic_and_the_overlays(replayed) -> None:
+    out, stats = replayed
+    source = read_all(SAMPLE)
+    for variant in ('multi_arrows', 'none'):
+        got = read_all(out / variant / 'sample')
+        assert set(got) == set(source) | {EXT_OUT, WRIST_OUT}
+        for topic, messages in source.items():
+            assert [(t, raw) for t, _, raw in got[topic]] == [(t, raw) for t, _, raw in messages], topic
+        for image, overlay in ((EXT_IN, EXT_OUT), (WRIST_IN, WRIST_OUT)):
+            assert [t for t, _, _ in got[overlay]] == [t for t, _, _ in source[image]]
+            for (_, a, _), (_, b, _) in zip(source[image], got[overlay], strict=True):
+                assert a.header.stamp == b.header.stamp and a.header.frame_id == b.header.frame_id
+    assert stats.frames == 2 * 90 and stats.failures == 0
+    assert stats.drawn == 90 and stats.unchanged == 90  # multi_arrows drew every frame; none passed all
+
+
+def test_overlay_frames_are_drawn_in_the_input_encoding(replayed) -> None:
+    out, _ = replayed
+    source = read_all(SAMPLE)
+    drawn = read_all(out / 'multi_arrows' / 'sample')
+    plain = read_all(out / 'none' / 'sample')
+    changed = 0
+    for (_, a, raw_a), (_, b, _), (_, _, raw_c) in zip(source[EXT_IN], drawn[EXT_OUT], plain[EXT_OUT], strict=True):
+        assert (b.encoding, b.width, b.height, b.step) == (a.encoding, a.width, a.height, a.step)
+        assert raw_c == raw_a  # variant none: the frame itself
+        changed += int((np.asarray(b.data) != np.asarray(a.data)).any())
+    assert changed == len(source[EXT_IN])
+    for (_, a, _), (_, b, _) in zip(source[WRIST_IN], drawn[WRIST_OUT], strict=True):
+        assert b.format == a.format
+        pa = cv2.imdecode(np.asarray(a.data), cv2.IMREAD_COLOR)
+        pb = cv2.imdecode(np.asarray(b.data), cv2.IMREAD_COLOR)
+        assert pa.shape == pb.shape and np.abs(pa.astype(int) - pb.astype(int)).max() > 60
+
+
+def test_preview_frames_per_variant(replayed) -> None:
+    _, stats = replayed
+    assert set(stats.previews) == {'multi_arrows', 'none'}
+    assert [img.shape for img in stats.previews['none']] == [(240, 320, 3)] * 3
+
+
+def raw_only_copy(folder: Path) -> Path:
+    """The sample without its normalized topic (a recording that kept only /vt/taxels/raw)."""
+    info = bag_info(SAMPLE)
+    with BagWriter(folder) as writer:
+        for msg in open_bag(SAMPLE):
+            if msg.topic != '/vt/taxels':
+                writer.add_topic(msg.topic, msg.msgtype, info.topics[msg.topic].qos or None)
+                writer.write_raw(msg.topic, msg.msgtype, msg.data, msg.log_time_ns, msg.publish_time_ns)
+    return folder
+
+
+def test_raw_only_recordings_are_normalized_with_the_scale_file(tmp_path: Path) -> None:
+    raw = raw_only_copy(tmp_path / 'raw_only')
+    with pytest.raises(ConfigError, match='only raw taxels: give --scale FILE'):
+        replay_job(ReplayJob(raw, {'avg_arrow': tmp_path / 'a'}, RIG))
+    stats = replay_job(ReplayJob(raw, {'avg_arrow': tmp_path / 'b'}, RIG, scale=SAMPLE / 'scale.yaml'))
+    assert stats.drawn == 90 and stats.markers_only == 0
+    # the normalizer reproduces what the recording's driver published on /vt/taxels
+    scale = load_scale(SAMPLE / 'scale.yaml', ['left', 'right'], 9)
+    norm = Normalizer(scale, ['left', 'right'])
+    raw_frames = [taxels_to_numpy(m.decode()) for m in open_bag(SAMPLE, '/vt/taxels/raw')]
+    published = [taxels_to_numpy(m.decode()) for m in open_bag(SAMPLE, '/vt/taxels')]
+    for r, p in zip(raw_frames, published, strict=True):
+        np.testing.assert_allclose(norm(r).readings, p.readings, atol=1e-6)
+    # a baseline from the first K samples is subtracted before scaling
+    k = Normalizer(scale, ['left', 'right'], baseline_samples=5)
+    assert all(k(f) is None for f in raw_frames[:5])
+    base = np.mean([f.readings for f in raw_frames[:5]], axis=0)
+    np.testing.assert_allclose(k(raw_frames[40]).readings, np.clip((raw_frames[40].readings - base) / scale, -1, 1))
+
+
+def test_several_inputs_in_worker_processes_and_tac_view(tmp_path: Path) -> None:
+    rig = tmp_path / 'rig.yaml'
+    rig.write_text(RIG.read_text().replace('../urdf/xarm7_vt.urdf', str(URDF)).replace('tac_view: false', 'tac_view: true'))
+    other = tmp_path / 'take2.mcap'
+    other.write_bytes((SAMPLE / 'sample_0.mcap').read_bytes())
+    folders = output_folders([SAMPLE, other], ['binbars'], tmp_path / 'out')
+    assert folders[other]['binbars'] == tmp_path / 'out' / 'binbars' / 'take2'
+    jobs = [ReplayJob(p, folders[p], rig) for p in (SAMPLE, other)]
+    stats = run_replay(jobs, processes=2, show_progress=False)
+    assert [s.drawn for s in stats] == [90, 90]
+    for p in (SAMPLE, other):
+        got = read_all(folders[p]['binbars'])
+        assert len(got['/vt/tac_view']) == 45 and len(got[EXT_OUT]) == 45
+        assert got['/vt/tac_view'][0][1].encoding == 'rgb8'
+
+
+def test_output_layout_rules(tmp_path: Path) -> None:
+    assert output_folders([SAMPLE], ['avg_arrow'], tmp_path / 'o') == {SAMPLE: {'avg_arrow': tmp_path / 'o'}}
+    with pytest.raises(ConfigError, match='share a name'):
+        output_folders([SAMPLE, tmp_path / 'x' / 'sample'], ['avg_arrow'], tmp_path / 'o')
