@@ -10,6 +10,9 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>vt_msgs</exec_depend>
   <exec_depend>vt_msgs_py</exec_depend>
   <exec_depend>vt_runtime</exec_depend>
@@ -18,6 +21,11 @@
   <exec_depend>vt_policy_bridge</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-imageio</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- MuJoCo (mujoco, PyPI) and imageio-ffmpeg have no rosdep keys: pip install them (requirements/numpy2.txt). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -1,0 +1,81 @@
+"""Offscreen rendering: right shapes, the gripper in view, and pixels where the rig's pinhole puts them."""
+
+from __future__ import annotations
+
+import itertools
+
+import mujoco
+import numpy as np
+import pytest
+
+from vt_overlay.geometry import transform_points
+from vt_sim.model import SimRig
+from vt_sim.render import CameraRenderer
+
+
+@pytest.fixture
+def cameras(sim: SimRig):
+    with CameraRenderer(sim) as renderer:
+        yield renderer
+
+
+def _segmentation(sim: SimRig, camera: str) -> np.ndarray:
+    intr = sim.rig.camera(camera).intrinsics
+    renderer = mujoco.Renderer(sim.model, intr.height, intr.width)
+    try:
+        renderer.enable_segmentation_rendering()
+        renderer.update_scene(sim.data, camera=camera)
+        return renderer.render()[..., 0]  # geom id per pixel (-1: background)
+    finally:
+        renderer.close()
+
+
+def _gripper_geoms(sim: SimRig) -> set[int]:
+    names = [sim.model.geom(i).name for i in range(sim.model.ngeom)]
+    return {i for i, n in enumerate(names) if any(k in n for k in ('pad', 'fingertip', 'knuckle', 'finger'))}
+
+
+def test_images_have_the_rig_sizes_and_content(sim: SimRig, cameras: CameraRenderer) -> None:
+    assert cameras.names == ['external', 'wrist']
+    for name in cameras.names:
+        intr = sim.rig.camera(name).intrinsics
+        image = cameras.render(name)
+        assert image.shape == (intr.height, intr.width, 3) and image.dtype == np.uint8
+        assert image.std() > 10  # not a blank frame
+    # The buffer is reused unless a copy is asked for.
+    a = cameras.render('wrist', copy=False)
+    b = cameras.render('wrist', copy=False)
+    assert a is b
+
+
+@pytest.mark.parametrize('camera', ['external', 'wrist'])
+def test_the_gripper_is_in_view(sim: SimRig, camera: str) -> None:
+    labels = _segmentation(sim, camera)
+    gripper = np.isin(labels, list(_gripper_geoms(sim)))
+    assert gripper.sum() > 200, f'{camera}: only {gripper.sum()} gripper pixels'
+
+
+@pytest.mark.parametrize('camera', ['external', 'wrist'])
+def test_rendered_silhouette_matches_the_rig_pinhole(sim: SimRig, camera: str) -> None:
+    """A box placed in front of the camera covers exactly the bbox of its projected corners."""
+    config = sim.rig.camera(camera)
+    base_m_cam = sim.body_pose(config.parent) @ config.parent_M_cam
+    box = np.eye(4)
+    angle = 0.4
+    box[:3, :3] = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+    box[:3, 3] = [0.03, -0.02, 0.35]  # in the optical frame: a little right of and above the centre
+    sim.set_object_pose(base_m_cam @ box)
+    labels = _segmentation(sim, camera)
+    rows, cols = np.nonzero(labels == sim.object_geom)
+    half = np.asarray(sim.config.object.half_size)
+    corners = np.array([np.multiply(s, half) for s in itertools.product((-1, 1), repeat=3)])
+    in_cam = transform_points(box, corners)
+    k = config.intrinsics.K
+    u = k[0, 0] * in_cam[:, 0] / in_cam[:, 2] + k[0, 2]
+    v = k[1, 1] * in_cam[:, 1] / in_cam[:, 2] + k[1, 2]
+    # Pixel centres are integers (OpenCV); a pixel is covered when its centre is inside the silhouette.
+    np.testing.assert_allclose([cols.min(), cols.max()], [np.ceil(u.min()), np.floor(u.max())], atol=1.0)
+    np.testing.assert_allclose([rows.min(), rows.max()], [np.ceil(v.min()), np.floor(v.max())], atol=1.0)
+    # Sub-pixel check of the principal point: the silhouette's centre of the bbox vs the projection's.
+    assert abs((cols.min() + cols.max()) / 2 - (u.min() + u.max()) / 2) < 0.75
+    assert abs((rows.min() + rows.max()) / 2 - (v.min() + v.max()) / 2) < 0.75

@@ -1,0 +1,87 @@
+"""Offscreen rendering of the rig's cameras: one ``mujoco.Renderer`` per camera, reused every frame.
+
+Shadows, reflections and the skybox are off (on 2 cores without a GPU a shadow map costs more than
+the rest of the frame); the image size and pinhole intrinsics are the rig file's, so a rendered
+pixel is where :mod:`vt_overlay` projects the same 3-D point (tested).
+
+Example::
+
+    cameras = CameraRenderer(sim)
+    rgb = cameras.render('external')     # (240, 320, 3) uint8, RGB
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from vt_sim.errors import SimRenderError
+from vt_sim.model import SimRig
+
+
+class CameraRenderer:
+    """Renders the rig cameras of ``sim`` at their rig-file resolutions.
+
+    :param sim: the simulated rig (its model, data and rig cameras).
+    :param cameras: names to render (default: every rig camera).
+    :raises SimRenderError: when no offscreen OpenGL context can be made (names ``MUJOCO_GL``).
+    """
+
+    def __init__(self, sim: SimRig, cameras: Sequence[str] | None = None) -> None:
+        self.sim = sim
+        names = list(cameras) if cameras is not None else [c.name for c in sim.rig.cameras]
+        self._renderers: dict[str, mujoco.Renderer] = {}
+        self._buffers: dict[str, np.ndarray] = {}
+        self.option = mujoco.MjvOption()
+        for name in names:
+            config = sim.rig.camera(name)
+            if config.intrinsics is None:
+                raise SimRenderError(f'camera {name!r} has no intrinsics in {sim.rig.source.name}')
+            width, height = config.intrinsics.width, config.intrinsics.height
+            try:
+                renderer = mujoco.Renderer(sim.model, height=height, width=width)
+            except (mujoco.FatalError, RuntimeError, ValueError) as exc:
+                self.close()
+                gl = os.environ.get('MUJOCO_GL', '(unset)')
+                raise SimRenderError(
+                    f'cannot render camera {name!r} offscreen with MUJOCO_GL={gl}: {exc}. Set MUJOCO_GL=egl '
+                    '(or osmesa) before mujoco is first imported.') from None
+            flags = renderer.scene.flags
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+            flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+            self._renderers[name] = renderer
+            self._buffers[name] = np.empty((height, width, 3), dtype=np.uint8)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self._renderers)
+
+    def render(self, name: str, copy: bool = True) -> np.ndarray:
+        """RGB image ``(height, width, 3)`` uint8 of camera ``name`` at the current sim state.
+
+        :param copy: return a new array (safe to publish); ``False`` returns the reused buffer,
+            overwritten by the next call.
+        """
+        renderer = self._renderers.get(name)
+        if renderer is None:
+            raise SimRenderError(f'no camera {name!r} to render; have {", ".join(self._renderers)}')
+        renderer.update_scene(self.sim.data, camera=name, scene_option=self.option)
+        # update_scene rebuilds the scene but keeps our flags; render into the reused buffer.
+        out = renderer.render(out=self._buffers[name])
+        return out.copy() if copy else out
+
+    def close(self) -> None:
+        """Free the OpenGL contexts (also done when garbage-collected)."""
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
+
+    def __enter__(self) -> CameraRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
