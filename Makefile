@@ -41,7 +41,7 @@ demo: venv
 	$(VENV)/bin/python -m vt_sim.demo
 
 lint: venv
-	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff check src tests benchmarks scripts
 
 test-numpy2: venv
 	$(VENV)/bin/python -m pytest $(PYTEST_ARGS)
