@@ -161,12 +161,12 @@ def main() -> None:
         say(f'{label:<40}{_p(values, 50):>10.3f}{_p(values, 99):>10.3f}{values.max():>10.3f}')
     say('target: write -> publish p99 <= 2 ms')
     say('')
-    say(f"{'stamp error around its median, us':<40}{'std':>10}{'p1..p99':>12}{'max |e|':>10}")
+    say(f"{'stamp error around its median, us':<58}{'std':>10}{'p1..p99':>12}{'max |e|':>10}")
     for jitter, label in ((0.0, 'bare pty'), (0.002, 'USB-like: frames leave 0..2 ms late')):
         for key, name in (('naive_jitter', 'naive (receive time)'), ('ours_jitter', 'ours (device time)')):
             values = results[jitter][key]
             spread = _p(values, 99) - _p(values, 1)
-            say(f'{label + ", " + name:<40}{values.std():>10.1f}{spread:>12.1f}{np.abs(values).max():>10.1f}')
+            say(f'{label + ", " + name:<58}{values.std():>10.1f}{spread:>12.1f}{np.abs(values).max():>10.1f}')
 
 
 if __name__ == '__main__':

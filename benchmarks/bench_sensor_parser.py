@@ -8,7 +8,8 @@ garbage/bit-flipped frames. The naive baseline is the usual hand-written receive
 state machine that assembles a frame, then ``struct.unpack`` per field and per reading (with
 the same C CRC, so the difference is the framing and decoding, not the checksum).
 
-Target (issue 3): >= 50,000 frames/s per core. Median over repeats.
+Target (issue 3): >= 50,000 frames/s per core. Printed: the median rate over repeats and the p99
+of the per-frame cost of single reads (a slow read delays every frame it completes).
 
     .venv/bin/python benchmarks/bench_sensor_parser.py [--frames 20000] [--repeats 7]
 """
@@ -85,19 +86,32 @@ def chunks(stream: bytes, size: int) -> list[bytes]:
     return [stream[i : i + size] for i in range(0, len(stream), size)]
 
 
-def measure(make_parser: type, pieces: list[bytes], expected: int, repeats: int) -> float:
-    rates = []
+def measure(make_parser: type, pieces: list[bytes], expected: int, repeats: int) -> tuple[float, float]:
+    """Median frames/s over the repeats, and the p99 of the cost per frame of single reads, microseconds.
+
+    Each ``feed`` call is timed on its own; a read that completed k frames costs its time / k per
+    frame (reads that completed none are folded into the next one that did).
+    """
+    rates, per_frame = [], []
     for repeat in range(repeats + 1):
         parser = make_parser(PADS, TAXELS) if make_parser is Vt1Parser else make_parser()
-        start = time.perf_counter()
-        count = 0
+        count, carried, total = 0, 0.0, 0.0
+        costs = []
         for piece in pieces:
-            count += len(parser.feed(piece))
-        elapsed = time.perf_counter() - start
+            start = time.perf_counter()
+            got = len(parser.feed(piece))
+            elapsed = time.perf_counter() - start
+            total += elapsed
+            carried += elapsed
+            if got:
+                costs.append(carried / got)
+                carried = 0.0
+            count += got
         assert count == expected, f'{make_parser.__name__}: {count} samples, expected {expected}'
         if repeat:  # the first pass warms caches and is not counted
-            rates.append(count / elapsed)
-    return statistics.median(rates)
+            rates.append(count / total)
+            per_frame.extend(costs)
+    return statistics.median(rates), float(np.percentile(per_frame, 99)) * 1e6
 
 
 def say(line: str) -> None:
@@ -112,15 +126,16 @@ def main() -> None:
     args = parser.parse_args()
     say(f'vt1 parser, {PADS} x {TAXELS} taxels ({SIZE}-byte frames), {args.frames} frames, '
           f'median of {args.repeats} repeats, one core')
-    say(f"{'stream':<34}{'ours frames/s':>16}{'naive frames/s':>16}{'speed-up':>10}")
+    say(f"{'stream':<30}{'ours median':>14}{'ours p99':>11}{'naive median':>15}{'naive p99':>12}{'speed-up':>10}")
+    say(f"{'':<30}{'frames/s':>14}{'us/frame':>11}{'frames/s':>15}{'us/frame':>12}")
     for label, faulty, size in (('clean, 4 KiB reads', 0.0, 4096), ('clean, one frame per read', 0.0, SIZE),
                                 ('5 % faulty, 4 KiB reads', 0.05, 4096)):
         stream, good = make_stream(args.frames, faulty)
         pieces = chunks(stream, size)
-        ours = measure(Vt1Parser, pieces, good, args.repeats)
-        naive = measure(NaiveParser, pieces, good, max(1, args.repeats // 2))
-        say(f'{label:<34}{ours:>16,.0f}{naive:>16,.0f}{ours / naive:>9.1f}x')
-    say('target: >= 50,000 frames/s per core (ours)')
+        ours, ours_p99 = measure(Vt1Parser, pieces, good, args.repeats)
+        naive, naive_p99 = measure(NaiveParser, pieces, good, max(1, args.repeats // 2))
+        say(f'{label:<30}{ours:>14,.0f}{ours_p99:>11.1f}{naive:>15,.0f}{naive_p99:>12.1f}{ours / naive:>9.1f}x')
+    say('target: >= 50,000 frames/s per core (ours, median)')
 
 
 if __name__ == '__main__':

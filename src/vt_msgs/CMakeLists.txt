@@ -8,6 +8,10 @@ find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TaxelArray.msg"
+  "msg/BridgeStatus.msg"
+  "msg/EpisodeInfo.msg"
+  "msg/SafetyIntervention.msg"
+  "msg/TrialResult.msg"
   "srv/StartEpisode.srv"
   "srv/ScoreTrial.srv"
   DEPENDENCIES std_msgs geometry_msgs

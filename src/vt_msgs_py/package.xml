@@ -14,10 +14,12 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
+  <!-- From pip, not rosdep (no rosdep keys exist for them): rosbags, mcap and mcap-ros2-support, which
+       bring zstandard and lz4 for the chunk compression; see requirements/robot.txt. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

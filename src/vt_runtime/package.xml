@@ -20,6 +20,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- From pip, not rosdep (no rosdep key exists): rosbags (QoS profiles of recordings), through
+       vt_msgs_py's requirements; see requirements/robot.txt. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>python3-pytest</test_depend>

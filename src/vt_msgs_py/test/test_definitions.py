@@ -11,12 +11,16 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import pytest
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
+from vt_msgs_py.errors import ConversionError
 from vt_msgs_py.typestore import (
     TAXEL_ARRAY,
     deserialize,
     msg_class,
+    new_message,
+    register_service,
     serialize,
     taxel_array_definition,
     typestore,
@@ -130,3 +134,28 @@ def test_mcap_ros2_decodes_our_bytes_and_we_decode_theirs() -> None:
     back = deserialize(theirs, TAXEL_ARRAY)
     assert back.taxels[5].wrench.force.z == plain['taxels'][5]['wrench']['force']['z']
     assert back.header.frame_id == 'gripper'
+
+
+def test_register_service_adds_both_halves_and_refuses_bad_text() -> None:
+    register_service('vt_test_pkg/srv/Echo', 'string text\n', 'string text\nbool ok\n')
+    request = new_message('vt_test_pkg/srv/Echo_Request', text='hi')
+    response = new_message('vt_test_pkg/srv/Echo_Response')
+    assert request.text == 'hi' and response.ok is False and response.text == ''
+    assert deserialize(serialize(request), 'vt_test_pkg/srv/Echo_Request').text == 'hi'
+    with pytest.raises(ConversionError, match=r'vt_test_pkg/srv/Broken_Request: the definition does not parse'):
+        register_service('vt_test_pkg/srv/Broken', 'int32[ a\n', '')
+    with pytest.raises(ConversionError, match='has no field'):
+        new_message('vt_test_pkg/srv/Echo_Request', nope=1)
+
+
+def test_every_packaged_message_is_registered_and_round_trips() -> None:
+    folder = resources.files('vt_msgs_py').joinpath('msg')
+    shipped = sorted(e.name[:-4] for e in folder.iterdir() if e.name.endswith('.msg'))
+    assert 'TaxelArray' in shipped
+    for name in shipped:
+        msgtype = f'vt_msgs/msg/{name}'
+        assert msgtype in typestore().fielddefs, msgtype
+        msg = new_message(msgtype)
+        assert type(deserialize(serialize(msg), msgtype)).__name__ == type(msg).__name__
+        # the interface package generates the same file
+        assert (INTERFACE_MSG.parent / f'{name}.msg').read_bytes() == folder.joinpath(f'{name}.msg').read_bytes()

@@ -13,7 +13,10 @@ from importlib import resources
 from typing import Any
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.base import TypesysError
 from rosbags.typesys.store import Typestore
+
+from vt_msgs_py.errors import ConversionError
 
 TAXEL_ARRAY = 'vt_msgs/msg/TaxelArray'
 
@@ -37,6 +40,7 @@ def register_service(srvtype: str, request: str, response: str) -> None:
     :param srvtype: e.g. ``'vt_msgs/srv/StartEpisode'``.
     :param request: ``.srv`` text above the ``---``.
     :param response: ``.srv`` text below the ``---``.
+    :raises ConversionError: naming the service half whose text does not parse.
     """
     store = typestore()
     types = _service_types(srvtype, request, response)
@@ -55,23 +59,40 @@ def _service_types(srvtype: str, request: str, response: str) -> dict[str, Any]:
     for suffix, text in (('_Request', request), ('_Response', response)):
         name = f'{srvtype}{suffix}'
         body = text if text.strip() else 'uint8 structure_needs_at_least_one_member\n'
-        parsed = get_types_from_msg(body, name)
+        try:
+            parsed = get_types_from_msg(body, name)
+        except TypesysError as exc:
+            raise ConversionError(f'{name}: the definition does not parse: {exc}') from None
         if len(parsed) != 1:
-            raise ValueError(f'{srvtype}: a service half may not define nested types')
+            raise ConversionError(f'{srvtype}{suffix}: a service half may not define nested types')
         types[name] = next(iter(parsed.values()))
     return types
 
 
 @functools.cache
 def typestore() -> Typestore:
-    """Return the process-wide typestore (Jazzy + ``vt_msgs``), built once."""
+    """Return the process-wide typestore (Jazzy + every ``vt_msgs`` message and service), built once."""
     store = get_typestore(Stores.ROS2_JAZZY)
-    store.register(get_types_from_msg(taxel_array_definition(), TAXEL_ARRAY))
+    messages: dict[str, Any] = {}
+    for msgtype, text in vt_message_definitions().items():
+        messages.update(get_types_from_msg(text, msgtype))
+    store.register(messages)
     for srvtype, (request, response) in _SERVICE_DEFINITIONS.items():
         store.register(_service_types(srvtype, request, response))
     for srvtype, (request, response) in vt_service_definitions().items():
         store.register(_service_types(srvtype, request, response))
     return store
+
+
+def vt_message_definitions() -> dict[str, str]:
+    """Our own messages (``vt_msgs/msg/*.msg``, shipped as package data): type name -> definition text.
+
+    ``TaxelArray`` is the contract; the others (e.g. the policy bridge's status) are registered the
+    same way, so every type the interface package generates is known without ROS.
+    """
+    folder = resources.files('vt_msgs_py').joinpath('msg')
+    return {f'vt_msgs/msg/{entry.name[:-4]}': entry.read_text()
+            for entry in sorted(folder.iterdir(), key=lambda e: e.name) if entry.name.endswith('.msg')}
 
 
 def vt_service_definitions() -> dict[str, tuple[str, str]]:
@@ -92,8 +113,6 @@ def msg_class(msgtype: str) -> type:
     try:
         return store.types[msgtype]
     except KeyError:
-        from vt_msgs_py.errors import ConversionError
-
         raise ConversionError(f'unknown message type {msgtype!r}: not a Jazzy or vt_msgs type') from None
 
 
@@ -145,7 +164,5 @@ def new_message(msgtype: str, **fields: Any) -> Any:
     _, fielddefs = typestore().fielddefs[msgtype]
     values = {name: fields.pop(name) if name in fields else _default_value(node) for name, node in fielddefs}
     if fields:
-        from vt_msgs_py.errors import ConversionError
-
         raise ConversionError(f'{msgtype} has no field(s) {", ".join(sorted(fields))}')
     return cls(**values)

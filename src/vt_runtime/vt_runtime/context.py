@@ -25,11 +25,15 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 
 class Reliability(enum.Enum):
+    """rclpy's ``ReliabilityPolicy`` values we use."""
+
     RELIABLE = 'reliable'
     BEST_EFFORT = 'best_effort'
 
 
 class Durability(enum.Enum):
+    """rclpy's ``DurabilityPolicy`` values we use (transient-local: late subscribers get the last)."""
+
     VOLATILE = 'volatile'
     TRANSIENT_LOCAL = 'transient_local'
 
@@ -75,11 +79,15 @@ class ParameterDescriptor:
 
 
 class Parameter(NamedTuple):
+    """One parameter change handed to an on-set callback (rclpy's ``Parameter``: name, value)."""
+
     name: str
     value: Any
 
 
 class SetParametersResult(NamedTuple):
+    """What an on-set callback answers (``rcl_interfaces/msg/SetParametersResult``)."""
+
     successful: bool
     reason: str = ''
 
@@ -100,6 +108,7 @@ class Future:
         self._callbacks: list[Callable[[Future], None]] = []
 
     def done(self) -> bool:
+        """True once a result or an exception is set."""
         return self._done
 
     def result(self) -> Any:
@@ -111,15 +120,19 @@ class Future:
         return self._result
 
     def exception(self) -> BaseException | None:
+        """The stored exception, or ``None`` (also while not done)."""
         return self._exception
 
     def set_result(self, result: Any) -> None:
+        """Complete with ``result`` and run the done callbacks (a second completion is ignored)."""
         self._finish(result, None)
 
     def set_exception(self, exception: BaseException) -> None:
+        """Complete with ``exception`` (raised by :meth:`result` and by ``await``)."""
         self._finish(None, exception)
 
     def add_done_callback(self, callback: Callable[[Future], None]) -> None:
+        """Call ``callback(self)`` on completion, on the completing thread (at once if already done)."""
         with self._lock:
             if not self._done:
                 self._callbacks.append(callback)
@@ -152,31 +165,46 @@ class Logger(Protocol):
 
 
 class Publisher(Protocol):
+    """What ``create_publisher`` returns (rclpy's ``Publisher`` subset)."""
+
     topic_name: str
 
     def publish(self, msg: Any) -> None:
         """Send ``msg``; safe to call from any thread."""
 
-    def get_subscription_count(self) -> int: ...
+    def get_subscription_count(self) -> int:
+        """How many subscriptions match this publisher now."""
 
 
 class Subscription(Protocol):
+    """What ``create_subscription`` returns; keep it referenced for as long as it should receive."""
+
     topic_name: str
 
 
 class Timer(Protocol):
-    def cancel(self) -> None: ...
+    """What ``create_timer`` returns."""
+
+    def cancel(self) -> None:
+        """Stop calling the callback (idempotent)."""
 
 
 class Service(Protocol):
+    """What ``create_service`` returns."""
+
     srv_name: str
 
 
 class Client(Protocol):
+    """What ``create_client`` returns (rclpy's ``Client`` subset)."""
+
     srv_name: str
 
-    def call_async(self, request: Any) -> Future: ...
-    def service_is_ready(self) -> bool: ...
+    def call_async(self, request: Any) -> Future:
+        """Send ``request``; the future completes with the response (or fails if there is no server)."""
+
+    def service_is_ready(self) -> bool:
+        """True when a server for this service exists now."""
 
 
 #: A service callback gets (request, response) and returns the response, directly or from an
@@ -188,12 +216,15 @@ class NodeContext(Protocol):
     """Everything a node may use. Implemented by the rclpy adapter and the in-process executor."""
 
     @property
-    def name(self) -> str: ...
+    def name(self) -> str:
+        """The node's name (after ``__node`` remapping)."""
 
     @property
-    def namespace(self) -> str: ...
+    def namespace(self) -> str:
+        """The node's namespace, absolute (``'/'`` at the root)."""
 
-    def get_logger(self) -> Logger: ...
+    def get_logger(self) -> Logger:
+        """The node's logger (named after the node; ``throttle_duration_sec``/``once`` supported)."""
 
     def now_ns(self) -> int:
         """Current time of the node's clock, integer nanoseconds (thread-safe)."""
@@ -201,7 +232,8 @@ class NodeContext(Protocol):
     def declare_parameter(self, name: str, value: Any, descriptor: ParameterDescriptor) -> Any:
         """Declare ``name`` with default ``value``; return the value in force (override or default)."""
 
-    def get_parameter(self, name: str) -> Any: ...
+    def get_parameter(self, name: str) -> Any:
+        """The current value of a declared parameter."""
 
     def add_on_set_parameters_callback(
         self, callback: Callable[[list[Parameter]], SetParametersResult]
@@ -211,15 +243,22 @@ class NodeContext(Protocol):
     def resolve_topic_name(self, topic: str) -> str:
         """The fully qualified name after namespace and remapping (``ros2 topic list`` form)."""
 
-    def create_publisher(self, msg_type: str, topic: str, qos: QoS) -> Publisher: ...
+    def create_publisher(self, msg_type: str, topic: str, qos: QoS) -> Publisher:
+        """Publish ``msg_type`` (``'sensor_msgs/msg/Image'``) on ``topic`` (resolved like a ROS name).
+
+        No default QoS, as in rclpy: callers choose (our publications: :data:`RELIABLE`).
+        """
 
     def create_subscription(
         self, msg_type: str, topic: str, callback: Callable[[Any], None], qos: QoS
-    ) -> Subscription: ...
+    ) -> Subscription:
+        """Call ``callback(msg)`` on the executor thread for each message (sensor streams: :data:`SENSOR_DATA`)."""
 
-    def create_service(self, srv_type: str, srv_name: str, callback: ServiceCallback) -> Service: ...
+    def create_service(self, srv_type: str, srv_name: str, callback: ServiceCallback) -> Service:
+        """Serve ``srv_type`` (``'std_srvs/srv/Trigger'``); ``callback(request, response)`` may be ``async``."""
 
-    def create_client(self, srv_type: str, srv_name: str) -> Client: ...
+    def create_client(self, srv_type: str, srv_name: str) -> Client:
+        """A client of ``srv_name`` (resolved like a ROS name)."""
 
     def create_timer(self, period_s: float, callback: Callable[[], Any]) -> Timer:
         """Call ``callback`` every ``period_s`` seconds of the node's clock (may be ``async``)."""

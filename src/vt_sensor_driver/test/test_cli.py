@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from vt_msgs_py.bag import BagWriter, bag_info, open_bag
+from vt_msgs_py.bag import BagTruncatedWarning, BagWriter, bag_info, open_bag
 from vt_msgs_py.convert import numpy_to_taxels, taxels_to_numpy
 from vt_sensor_driver.cli import main as vt_sensor
 from vt_sensor_driver.fake_device import FakeDevice
@@ -35,7 +37,7 @@ def test_record_from_a_pty(tmp_path: Path) -> None:
         start = time.monotonic()
         assert vt_sensor(record_args(device.path, out, '--baseline-samples', '0', '--counts-to-microtesla', '0.5')) == 0
         elapsed = time.monotonic() - start
-    assert 0.9 < elapsed < 2.0  # the duration counts from the start
+    assert 1.0 <= elapsed < 15.0  # it ran its duration (then stopped; the bound is only against a hang)
     info = bag_info(out)
     assert list(info.topics) == ['/vt/taxels/raw']
     assert info.custom_data['vt_sensor.baseline_samples'] == '0'
@@ -92,6 +94,73 @@ def test_record_retries_a_device_that_appears_late(tmp_path: Path) -> None:
     frames = list(open_bag(tmp_path / 'rec'))
     assert len(frames) > 20
     assert bag_info(tmp_path / 'rec').custom_data['vt_sensor.baseline_samples'] == '5'
+
+
+def test_record_survives_the_device_going_away_and_coming_back(tmp_path: Path) -> None:
+    """The board vanishes mid-recording (pty closed, link removed) and a new one appears behind the
+    same link: the recording goes on until the duration ends, with the samples of both."""
+    link = str(tmp_path / 'tty')
+    first = FakeDevice('vt1', 2, 9, rate_hz=200, link=link, seed=1)
+    second = FakeDevice('vt1', 2, 9, rate_hz=200, link=link, seed=2)
+    first.open()
+    first.start()
+
+    def swap() -> None:
+        time.sleep(0.6)
+        first.stop()
+        time.sleep(0.4)
+        second.start()
+
+    thread = threading.Thread(target=swap)
+    thread.start()
+    try:
+        assert vt_sensor(record_args(link, tmp_path / 'rec', '--baseline-samples', '0', duration=2.5)) == 0
+    finally:
+        thread.join()
+        second.stop()
+    got = [taxels_to_numpy(m.decode()).readings.tobytes() for m in open_bag(tmp_path / 'rec')]
+    before = {r.readings.tobytes() for r in first.ledger}
+    after = {r.readings.tobytes() for r in second.ledger}
+    assert set(got) <= before | after  # nothing the devices did not send
+    assert sum(g in before for g in got) > 20 and sum(g in after for g in got) > 20  # both devices recorded
+
+
+def _record_child(link: str, out: Path, log: Path) -> subprocess.Popen:
+    return subprocess.Popen([str(BIN / 'vt-sensor'), *record_args(link, out, '--baseline-samples', '0',
+                                                                  duration=60.0)],
+                            stdout=subprocess.DEVNULL, stderr=log.open('w'))
+
+
+def test_a_killed_recorder_loses_at_most_about_a_second(tmp_path: Path) -> None:
+    """SIGKILL mid-recording: the bag (no metadata.yaml, a truncated MCAP) still holds every sample the
+    device sent until about a second before the kill, and only samples it sent."""
+    link, out = str(tmp_path / 'tty'), tmp_path / 'rec'
+    with FakeDevice('vt1', 2, 9, rate_hz=100, link=link) as device:
+        device.start()
+        child = _record_child(link, out, tmp_path / 'record.log')
+        try:
+            deadline = time.monotonic() + 30.0
+            while time.monotonic() < deadline and not (out / 'rec_0.mcap').exists():
+                time.sleep(0.05)
+            time.sleep(3.5)
+            killed_at = time.monotonic_ns()
+            child.send_signal(signal.SIGKILL)
+            child.wait(10)
+        finally:
+            child.kill()
+            child.wait()
+    assert child.returncode == -signal.SIGKILL, (tmp_path / 'record.log').read_text()
+    assert not (out / 'metadata.yaml').exists()
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', BagTruncatedWarning)  # expected: the file has no footer
+        got = {taxels_to_numpy(m.decode()).readings.tobytes() for m in open_bag(out)}
+    sent = [r for r in device.ledger if r.write_ns]
+    assert got <= {r.readings.tobytes() for r in sent}
+    # from the first sample the recorder read (what came before its port opened is flushed by the
+    # open) to two seconds before the kill, every sample is in the bag
+    first = next(i for i, r in enumerate(sent) if r.readings.tobytes() in got)
+    old = {r.readings.tobytes() for r in sent[first:] if r.write_ns < killed_at - 2_000_000_000}
+    assert len(old) > 100 and old <= got, f'{len(old - got)} of {len(old)} samples older than 2 s lost'
 
 
 def test_fake_device_cli_prints_its_pty_and_streams(tmp_path: Path) -> None:

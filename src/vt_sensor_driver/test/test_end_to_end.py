@@ -7,6 +7,8 @@ unchanged), and never anything else; its counters must match what was injected.
 
 from __future__ import annotations
 
+import socket
+import threading
 import time
 from pathlib import Path
 
@@ -15,6 +17,7 @@ import pytest
 
 from vt_msgs_py.convert import stamp_to_ns
 from vt_sensor_driver.fake_device import FakeDevice, Faults, FrameRecord, intact
+from vt_sensor_driver.protocols.vt1 import encode_frame
 
 RATE_HZ = 500.0
 
@@ -202,3 +205,79 @@ def test_text_and_anyskin_streams_with_garbage(harness, tmp_path: Path, protocol
     missing = untouched - set(positions)
     assert not missing or max(missing) >= len(device.ledger) - 2, f'lost untouched samples {sorted(missing)[:5]}'
     assert h.node.parser.stats.resyncs >= 1
+
+
+def _spread(values: np.ndarray) -> float:
+    """p5..p95 width: the jitter, robust to the odd scheduling outlier of a loaded machine."""
+    return float(np.percentile(values, 95) - np.percentile(values, 5))
+
+
+def test_stamps_jitter_far_less_than_receive_times(harness, tmp_path: Path) -> None:
+    """A USB-like link: every frame leaves the device 0..4 ms after it was sampled. Receive times
+    carry that jitter (and the host's); device-time stamps do not."""
+    wall_minus_mono = time.time_ns() - time.monotonic_ns()
+    h, device = run(harness, tmp_path, Faults(latency_jitter_s=0.004), seconds=3.0, rate_hz=100.0)
+    published_equals(h, device.ledger)
+    settled = slice(150, None)  # after the estimator's first 1.5 s
+    truth = np.array([r.sample_ns for r in device.ledger]) + wall_minus_mono
+    stamps = np.array([stamp_to_ns(m.header.stamp) for m in h.raw])
+    received = np.array(h.receive_ns)  # node clock when the sample reached a subscriber
+    injected = np.array([r.write_ns - r.sample_ns for r in device.ledger])
+    stamp_jitter = _spread((stamps - truth)[settled])
+    receive_jitter = _spread((received - truth)[settled])
+    assert _spread(injected[settled]) > 2_500_000  # the link really jittered by ~3.6 ms (p5..p95)
+    assert receive_jitter > 2_500_000  # ... and so did the receive times
+    assert stamp_jitter < 0.2 * receive_jitter, (stamp_jitter, receive_jitter)  # the stamps did not
+    assert np.all(stamps <= received) and np.all(np.diff(stamps) >= 0)
+
+
+def test_device_reboot_on_reconnect_restarts_seq_and_clock(harness, tmp_path: Path) -> None:
+    """The board reboots with every reconnect: seq and device time start again at 0. Each restart is
+    counted once as a device reset and restarts the clock estimate; stamps still never run backwards."""
+    h, device = run(harness, tmp_path, Faults(disconnect_every_s=0.4, reconnect_after_s=0.1, reset_on_reconnect=True),
+                    seconds=1.5, rate_hz=300.0, drain=False)
+    assert device.counters['reopens'] >= 2
+    index = {r.readings.tobytes(): i for i, r in enumerate(device.ledger) if not r.fault}
+    positions = [index.get(reading.tobytes()) for reading in h.readings()]
+    assert None not in positions and positions == sorted(positions)
+    seqs = [device.ledger[p].seq for p in positions]
+    restarts = sum(1 for a, b in zip(seqs, seqs[1:], strict=False) if b <= a)
+    assert restarts >= 1
+    assert h.node.sequence.resets == restarts and h.node.clock.resets == restarts
+    assert h.node.sequence.dropped == sum(b - a - 1 for a, b in zip(seqs, seqs[1:], strict=False) if b > a)
+    stamps = np.array([stamp_to_ns(m.header.stamp) for m in h.raw])
+    assert np.all(np.diff(stamps) >= 0)
+
+
+def test_reconnects_to_a_socket_url_without_restarting(harness) -> None:
+    """The driver on ``socket://`` (a board behind a TCP bridge): the bridge drops the connection
+    between two bursts; every frame of both is published once, in order, and the reconnect is counted."""
+    server = socket.socket()
+    server.bind(('127.0.0.1', 0))
+    server.listen(2)
+    server.settimeout(10.0)
+    frames = [encode_frame(np.full((2, 9, 3), seq - 20), seq, 1_000_000 + seq * 20_000) for seq in range(40)]
+    finished = threading.Event()
+
+    def serve() -> None:
+        for burst in (frames[:20], frames[20:]):
+            connection, _ = server.accept()
+            with connection:
+                time.sleep(0.15)  # pyserial drains the socket on open: send after it
+                for frame in burst:
+                    connection.sendall(frame)
+                    time.sleep(0.005)
+                time.sleep(0.1)
+        finished.wait(10.0)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        h = harness({'port': f'socket://127.0.0.1:{server.getsockname()[1]}', 'baseline_samples': 0})
+        assert h.spin_until(lambda: len(h.raw) >= 40, 10.0), len(h.raw)
+        assert [int(r[0, 0, 0]) for r in h.readings()] == list(range(-20, 20))
+        assert h.node.reader.reconnects >= 1 and h.node.sequence.dropped == 0 and h.node.sequence.resets == 0
+    finally:
+        finished.set()
+        thread.join(5.0)
+        server.close()

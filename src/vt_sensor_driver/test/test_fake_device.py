@@ -11,6 +11,7 @@ import pytest
 
 from vt_msgs_py.bag import BagWriter
 from vt_msgs_py.convert import numpy_to_taxels
+from vt_msgs_py.errors import BagError, ConfigError
 from vt_sensor_driver.cli import main as vt_sensor
 from vt_sensor_driver.fake_device import FakeDevice, Faults, corrupted, intact
 from vt_sensor_driver.protocols import make_parser
@@ -108,6 +109,31 @@ def test_replay_a_bag_through_the_fake(tmp_path: Path) -> None:
         samples = make_parser('csv', 2, 9).feed(read_all(port, 0.2))
     device.close()
     assert [s.readings[0, 0, 0] for s in samples] == [4.0 * i for i in range(10)]
+
+
+def test_a_bag_without_the_topic_or_a_missing_bag_is_refused_up_front(tmp_path: Path,
+                                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    with BagWriter(tmp_path / 'bag') as bag:
+        bag.write('/vt/taxels', numpy_to_taxels(np.zeros((2, 9, 3)), ['left', 'right'], True, 0), 0)
+    with pytest.raises(ConfigError, match=r"/vt/taxels/raw: not a vt_msgs/msg/TaxelArray topic .*/vt/taxels \("):
+        BagSignal(tmp_path / 'bag')
+    with pytest.raises(BagError, match='no such bag'):
+        BagSignal(tmp_path / 'missing')
+    with pytest.raises(SystemExit) as info:
+        vt_sensor(['fake-device', '--bag', str(tmp_path / 'missing'), '--duration', '0.1'])
+    assert info.value.code == 2 and 'no such bag' in capsys.readouterr().err
+
+
+def test_a_source_failing_mid_stream_stops_the_stream_and_says_why(tmp_path: Path) -> None:
+    def source(index: int, t_s: float) -> np.ndarray:
+        if index == 3:
+            raise BagError('bag.mcap: byte 4096: corrupt zstd chunk')
+        return np.full((1, 1, 3), float(index))
+
+    with FakeDevice('vt1', 1, 1, rate_hz=200, source=source, link=str(tmp_path / 'f')) as device:
+        device.start()
+        assert device.finished.wait(5.0)
+    assert [r.seq for r in device.ledger] == [0, 1, 2] and 'byte 4096' in device.source_error
 
 
 def test_monitor_shows_the_link(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -7,6 +7,7 @@ import threading
 import numpy as np
 import pytest
 
+from vt_sensor_driver.errors import ZeroAbortedError
 from vt_sensor_driver.normalization import Normalizer
 
 SHAPE = (2, 3, 3)
@@ -83,7 +84,7 @@ def test_cancel_pending_fails_waiters() -> None:
     norm = Normalizer(SHAPE, 1.0, 2)
     future = norm.request_zero()
     norm.cancel_pending('shutting down')
-    with pytest.raises(RuntimeError, match='shutting down'):
+    with pytest.raises(ZeroAbortedError, match='shutting down'):
         future.result()
 
 

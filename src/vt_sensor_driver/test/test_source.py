@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import socket
 import threading
 import time
 
@@ -45,8 +46,8 @@ def test_reconnects_after_a_disconnect_and_retries_an_absent_device() -> None:
     assert not reader.connected
 
 
-def test_backoff_doubles_up_to_the_limit() -> None:
-    feed = ByteFeed()
+def test_backoff_doubles_up_to_the_limit_and_restarts_after_data() -> None:
+    feed = ByteFeed(read_timeout_s=0.01)
     feed.available = False
     attempts: list[float] = []
     original = feed.connect
@@ -58,11 +59,20 @@ def test_backoff_doubles_up_to_the_limit() -> None:
     feed.connect = connect  # type: ignore[method-assign]
     reader = ReconnectingReader(lambda: feed, lambda d, t: None, backoff_s=0.02, backoff_max_s=0.08)
     reader.start()
-    wait_for(lambda: len(attempts) >= 6)
-    reader.stop()
-    gaps = [b - a for a, b in zip(attempts, attempts[1:], strict=False)][:5]
-    assert 0.015 < gaps[0] < 0.06 and 0.035 < gaps[1] < 0.1  # 0.02, 0.04, ...
-    assert all(0.06 < g < 0.2 for g in gaps[2:5])  # capped at 0.08
+    try:
+        assert wait_for(lambda: len(attempts) >= 6)
+        assert list(reader.recent_backoffs_s)[:5] == [0.02, 0.04, 0.08, 0.08, 0.08]  # doubling, capped
+        gaps = [b - a for a, b in zip(attempts, attempts[1:], strict=False)][:5]
+        assert all(gap >= wait * 0.9 for gap, wait in zip(gaps, reader.recent_backoffs_s, strict=False))  # waited
+        feed.available = True
+        assert wait_for(lambda: reader.connected)
+        feed.push(b'data')
+        feed.push_disconnect()  # a connection that delivered data: the next wait starts small again
+        assert wait_for(lambda: reader.connects == 2)
+        waits = list(reader.recent_backoffs_s)
+        assert waits[-1] == 0.02 and max(waits) == 0.08
+    finally:
+        reader.stop()
 
 
 def test_a_failing_callback_does_not_kill_the_reader() -> None:
@@ -112,3 +122,44 @@ def test_follows_a_pty_link_across_a_real_reconnect(tmp_path) -> None:
     finally:
         reader.stop()
         device.close()
+
+
+def test_reconnects_to_a_pyserial_socket_url_when_the_peer_goes_away() -> None:
+    """``socket://host:port`` (a board bridged over TCP): the server drops the connection mid-stream
+    and accepts the next one; the reader reconnects by itself and gets both streams."""
+    server = socket.socket()
+    server.bind(('127.0.0.1', 0))
+    server.listen(2)
+    server.settimeout(10.0)
+    done = threading.Event()
+
+    def serve() -> None:
+        for payload in (b'first connection|', b'second connection|'):
+            connection, _ = server.accept()
+            with connection:
+                time.sleep(0.1)  # pyserial drains the socket on open: send after it
+                connection.sendall(payload)
+                time.sleep(0.1)
+        done.wait(10.0)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    received = bytearray()
+    lock = threading.Lock()
+
+    def on_chunk(data: bytes, t: int) -> None:
+        with lock:
+            received.extend(data)
+
+    url = f'socket://127.0.0.1:{server.getsockname()[1]}'
+    reader = ReconnectingReader(lambda: SerialTransport(url, read_timeout_s=0.02), on_chunk,
+                                backoff_s=0.02, backoff_max_s=0.1)
+    reader.start()
+    try:
+        assert wait_for(lambda: bytes(received) == b'first connection|second connection|', 10.0), bytes(received)
+        assert reader.connects >= 2 and reader.disconnects >= 1 and 'socket disconnected' in reader.last_error
+    finally:
+        done.set()
+        reader.stop()
+        thread.join(5.0)
+        server.close()

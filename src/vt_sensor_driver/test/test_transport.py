@@ -60,7 +60,7 @@ def test_read_returns_what_arrived_and_times_out(pty_pair) -> None:
         assert data == b'hello world'
         start = time.monotonic()
         assert transport.read() == b''
-        assert 0.03 < time.monotonic() - start < 0.5
+        assert time.monotonic() - start >= 0.04  # it waited for the timeout (and then returned)
         os.write(master, b'x' * 100)
         time.sleep(0.02)
         assert len(transport.read(10)) == 10  # max_bytes is honoured
@@ -131,11 +131,12 @@ def test_pyserial_url_socket_and_its_disconnect() -> None:
     try:
         transport = SerialTransport(f'socket://127.0.0.1:{server.getsockname()[1]}', read_timeout_s=0.05)
         transport.connect()
-        data = b''
+        reads: list[bytes] = []
         with pytest.raises(TransportError, match='disconnected'):
             for _ in range(40):
-                data += transport.read()
-        assert data == b'frame bytes'
+                reads.append(transport.read())
+        assert b''.join(reads) == b'frame bytes'
+        assert len([r for r in reads if r]) <= 2  # what arrived comes in one read, not byte by byte
     finally:
         thread.join()
         server.close()

@@ -244,6 +244,9 @@ class DriverNode:
             response.success = True
             response.message = (f'new baseline from {self.params.baseline_samples} samples in force'
                                 f' (mean |baseline| {float(np.mean(np.abs(baseline))):.3g} uT)')
+        elif in_time:  # the request was abandoned (the node is shutting down)
+            response.success = False
+            response.message = f'zero aborted: {future.exception()}; the previous baseline stays in force'
         else:
             self.normalizer.withdraw(future)
             state = 'connected' if self.reader.connected else f'disconnected ({self.reader.last_error})'

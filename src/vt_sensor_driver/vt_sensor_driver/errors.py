@@ -26,3 +26,7 @@ class TransportError(VtError):
         self.port = port
         self.problem = problem
         super().__init__(f'{port}: {problem}')
+
+
+class ZeroAbortedError(VtError):
+    """A ``zero`` request was abandoned before a new baseline was in force (e.g. the node shut down)."""

@@ -31,6 +31,7 @@ import tty
 
 import numpy as np
 
+from vt_msgs_py.errors import VtError
 from vt_sensor_driver.protocols.anyskin import encode_sample
 from vt_sensor_driver.protocols.csv_text import encode_line
 from vt_sensor_driver.protocols.vt1 import encode_frame
@@ -154,6 +155,7 @@ class FakeDevice:
              'truncate', 'disconnected', 'overflow', 'disconnects', 'reopens'), 0)
         self.slave_path = ''
         self.finished = threading.Event()
+        self.source_error = ''  # why the sample source stopped the stream early, if it did
         self._rng = np.random.default_rng(seed)
         self._seq0, self._time0 = start_seq, start_device_time_us
         self._seq = start_seq
@@ -266,7 +268,12 @@ class FakeDevice:
                     self._seq, self._time0, self._clock_origin_ns = 0, 0, now
                 reopen_at = None
                 next_disconnect = now + int(self.faults.disconnect_every_s * 1e9)  # type: ignore[operator]
-            readings = self.source(index, (due - start) / 1e9)
+            try:
+                readings = self.source(index, (due - start) / 1e9)
+            except VtError as error:  # e.g. a replayed bag that turns out corrupt half-way
+                _LOG.error('sample source failed at frame %d: %s; streaming stops', index, error)
+                self.source_error = str(error)
+                break
             if readings is None:
                 break
             self._send(np.asarray(readings, dtype=np.float64) + 0.0)  # + 0.0: no -0.0 in the ledger

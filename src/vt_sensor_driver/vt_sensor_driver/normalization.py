@@ -23,6 +23,7 @@ import threading
 import numpy as np
 
 from vt_runtime.context import Future
+from vt_sensor_driver.errors import ZeroAbortedError
 
 
 class Normalizer:
@@ -63,6 +64,7 @@ class Normalizer:
 
     @property
     def has_baseline(self) -> bool:
+        """True once a baseline is in force (the raw topic is published from then on)."""
         with self._lock:
             return self._baseline is not None
 
@@ -109,11 +111,11 @@ class Normalizer:
                 self._collecting = False
 
     def cancel_pending(self, reason: str) -> None:
-        """Fail every waiting zero request (node shutdown), with ``RuntimeError(reason)``."""
+        """Fail every waiting zero request (node shutdown), with ``ZeroAbortedError(reason)``."""
         with self._lock:
             pending, self._pending = self._pending, []
         for future in pending:
-            future.set_exception(RuntimeError(reason))
+            future.set_exception(ZeroAbortedError(reason))
 
     def process(self, counts: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
         """Convert one sample.

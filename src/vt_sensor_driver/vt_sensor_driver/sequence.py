@@ -15,6 +15,7 @@ _HALF = 2**31
 
 
 class SeqEvent(enum.Enum):
+    """What one frame counter says: the first frame, the next one, frames lost, or a device reset."""
     FIRST = 'first'
     OK = 'ok'
     DROP = 'drop'

@@ -138,14 +138,23 @@ class BagSignal:
     :param counts_to_microtesla: the factor the recording was made with (µT per count).
     :param topic: the TaxelArray topic to replay.
     :param loop: start over at the end instead of stopping.
+    :raises BagError: the bag cannot be read.
+    :raises ConfigError: naming the topic, when the bag has no TaxelArray topic of that name.
     """
 
     def __init__(self, path: str | os.PathLike[str], counts_to_microtesla: float = 1.0,
                  topic: str = '/vt/taxels/raw', loop: bool = False) -> None:
+        from vt_msgs_py.bag import bag_topics  # a bag reader only when a bag is replayed
+        from vt_msgs_py.errors import ConfigError
+
         self.path = str(path)
         self.factor = counts_to_microtesla
         self.topic = topic
         self.loop = loop
+        topics = bag_topics(self.path)  # BagError now, not in the streaming thread, for a bad bag
+        if topics.get(topic) is None or topics[topic].msgtype != 'vt_msgs/msg/TaxelArray':
+            found = ', '.join(f'{t} ({i.msgtype})' for t, i in topics.items()) or 'no topics'
+            raise ConfigError(self.path, topic, f'not a vt_msgs/msg/TaxelArray topic of this bag (it has {found})')
         self._messages: Iterator[np.ndarray] = self._read()
         self.shape: tuple[int, ...] | None = None
 

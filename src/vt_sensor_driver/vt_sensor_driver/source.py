@@ -12,6 +12,7 @@ this thread only.
 
 from __future__ import annotations
 
+import collections
 import logging
 import threading
 import time
@@ -69,6 +70,8 @@ class ReconnectingReader:
         self.callback_errors = 0
         self.bytes_read = 0
         self.last_error = ''
+        #: the most recent waits between attempts, seconds (newest last), for diagnostics and tests
+        self.recent_backoffs_s: collections.deque[float] = collections.deque(maxlen=32)
         self._warned = False
 
     @property
@@ -102,8 +105,7 @@ class ReconnectingReader:
             except TransportError as error:
                 self.failed_attempts += 1
                 self._note_failure(str(error))
-                self._stop.wait(backoff)
-                backoff = min(backoff * 2, self.backoff_max_s)
+                backoff = self._wait(backoff)
                 continue
             self.connected = True
             self.connects += 1
@@ -119,8 +121,13 @@ class ReconnectingReader:
             self._state(False, self.last_error)
             if delivered:
                 backoff = self.backoff_s
-            self._stop.wait(backoff)
-            backoff = min(backoff * 2, self.backoff_max_s)
+            backoff = self._wait(backoff)
+
+    def _wait(self, backoff: float) -> float:
+        """Wait ``backoff`` seconds (or until stop) before the next attempt; return the next backoff."""
+        self.recent_backoffs_s.append(backoff)
+        self._stop.wait(backoff)
+        return min(backoff * 2, self.backoff_max_s)
 
     def _pump(self, source: ByteSource) -> bool:
         """Read until stop or failure; True if any byte arrived."""

@@ -72,9 +72,11 @@ class SerialTransport:
         self.baud = baud
         self.read_timeout_s = read_timeout_s
         self._serial: serial.SerialBase | None = None
+        self._readiness_only = False
 
     @property
     def is_open(self) -> bool:
+        """True between a successful :meth:`connect` and :meth:`close` (or a failed read)."""
         return self._serial is not None and self._serial.is_open
 
     def connect(self) -> None:
@@ -87,6 +89,20 @@ class SerialTransport:
         except (serial.SerialException, OSError, ValueError) as error:
             raise TransportError(self.port, f'cannot open: {error}') from error
         self._serial = port
+        # pyserial's socket:// reports in_waiting as 0 or 1 (socket readable or not), not a byte count
+        self._readiness_only = self.port.startswith('socket://')
+
+    @staticmethod
+    def _read_available(port: serial.SerialBase, max_bytes: int) -> bytes:
+        """Whatever is already buffered, up to ``max_bytes``, without waiting (one recv on a socket)."""
+        if max_bytes <= 0 or not port.in_waiting:
+            return b''
+        timeout = port.timeout
+        port.timeout = 0  # non-blocking: pyserial's socket read returns what one recv gives
+        try:
+            return port.read(max_bytes)
+        finally:
+            port.timeout = timeout
 
     def close(self) -> None:
         port, self._serial = self._serial, None
@@ -102,9 +118,12 @@ class SerialTransport:
         try:
             data = port.read(1)  # blocks up to read_timeout_s for the first byte
             if data:
-                waiting = port.in_waiting
-                if waiting:
-                    data += port.read(min(waiting, max_bytes - 1))
+                if self._readiness_only:
+                    data += self._read_available(port, max_bytes - 1)
+                else:
+                    waiting = port.in_waiting
+                    if waiting:
+                        data += port.read(min(waiting, max_bytes - 1))
                 return data
         except (serial.SerialException, OSError) as error:
             self.close()
@@ -147,19 +166,23 @@ class ByteFeed:
 
     @property
     def is_open(self) -> bool:
+        """True between :meth:`connect` and :meth:`close` (or a pushed disconnect)."""
         return self._open
 
     def push(self, data: bytes) -> None:
+        """Queue ``data`` as the next read (longer than ``max_bytes``: the next reads)."""
         with self._cond:
             self._queue.append(bytes(data))
             self._cond.notify_all()
 
     def push_disconnect(self) -> None:
+        """Make the read after the queued bytes fail as a vanished device would."""
         with self._cond:
             self._queue.append(self._DISCONNECT)
             self._cond.notify_all()
 
     def queued(self) -> int:
+        """Reads still queued (bytes chunks and disconnects)."""
         with self._cond:
             return len(self._queue)
 

@@ -97,4 +97,6 @@ def emit(text: str, stream: TextIO | None = None) -> None:
     :param stream: ``sys.stdout`` for results other programs read (the fake's pty path), default
         ``sys.stderr`` for status lines.
     """
-    print(text, file=stream or sys.stderr, flush=True)
+    out = stream or sys.stderr
+    out.write(text + '\n')
+    out.flush()

@@ -103,6 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from vt_msgs_py.errors import VtError
     from vt_sensor_driver.fake_device import FakeDevice, Faults
     from vt_sensor_driver.signal_model import BagSignal, SignalModel, parse_press
 
@@ -123,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
                                  period_s=args.repeat, seed=args.seed)
         else:
             source = SignalModel.demo(config.pads, config.taxels, seed=args.seed)
-    except ValueError as error:
+    except (ValueError, VtError) as error:
         parser.error(str(error))
     device = FakeDevice(config.protocol, config.pads, config.taxels, config.rate_hz, source, faults, args.seed,
                         link=config.link, keep_ledger=False, start_seq=args.start_seq,
@@ -141,8 +142,11 @@ def main(argv: list[str] | None = None) -> int:
                 break
             device.finished.wait(wait)
     except KeyboardInterrupt:
-        pass
+        emit('fake-device: interrupted')
     device.stop()
     injected = ', '.join(f'{key} {value}' for key, value in device.counters.items())
     emit(f'fake-device: {injected}')
+    if device.source_error:
+        emit(f'fake-device: the sample source failed: {device.source_error}')
+        return 1
     return 0

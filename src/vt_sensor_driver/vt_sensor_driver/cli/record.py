@@ -9,7 +9,8 @@ Other tools depend on exactly this interface (issue 3, item 6)::
 The driver (:class:`~vt_sensor_driver.driver_node.DriverNode`, the very node ``ros2 run`` starts)
 runs in the in-process executor on the wall clock for S seconds from the start of the command;
 every ``/vt/taxels/raw`` message it publishes goes into the rosbag2 folder OUT, which must not
-exist. ``--baseline-samples 0`` takes no baseline, so counts × factor arrive unchanged. A device
+exist. The bag is written as the samples arrive and flushed at least once a second, so a killed
+recorder leaves a bag readable up to about a second before the kill. ``--baseline-samples 0`` takes no baseline, so counts × factor arrive unchanged. A device
 that is absent or goes away is retried (with backoff) until the duration ends.
 
 Exit status: 0 when at least one sample was recorded, 1 when none, 2 for bad arguments
@@ -114,6 +115,7 @@ def parse_config(argv: list[str]) -> tuple[RecordConfig, bool]:
 
 
 def driver_parameters(config: RecordConfig) -> dict[str, Any]:
+    """The driver node parameters of a recording run (fast reconnects: the duration is short)."""
     return {
         'port': config.port, 'baud': config.baud, 'protocol': config.protocol, 'pads': config.pads,
         'taxels_per_pad': config.taxels, 'pad_names': list(config.pad_names),
@@ -124,12 +126,12 @@ def driver_parameters(config: RecordConfig) -> dict[str, Any]:
 
 def record(config: RecordConfig) -> int:
     """Run the driver and write the bag; return the number of samples recorded."""
+    start = time.monotonic()  # the duration counts from here, before the driver's modules load
     from vt_msgs_py.bag import BagWriter
     from vt_runtime.context import SENSOR_DATA
     from vt_runtime.executor import Executor
     from vt_sensor_driver.driver_node import DriverNode
 
-    start = time.monotonic()
     end = start + config.duration_s
     custom = {'vt_sensor.protocol': config.protocol, 'vt_sensor.port': config.port,
               'vt_sensor.counts_to_microtesla': repr(config.counts_to_microtesla),
@@ -147,6 +149,9 @@ def record(config: RecordConfig) -> int:
                 count += 1
 
             probe.create_subscription(TAXEL_ARRAY, TOPIC, on_message, SENSOR_DATA)
+            # chunks close after 1 s of log time as messages arrive; the timer closes them when the
+            # device is silent too, so a crash of this process loses at most about a second
+            probe.create_timer(1.0, writer.flush)
             try:
                 _spin(executor, node, config, start, end, lambda: count)
             except KeyboardInterrupt:
