@@ -3,8 +3,9 @@
 Prints median and p99 of: one physics step (500 Hz), one tactile sample (contacts -> counts),
 one render of each rig camera with our settings (one reused ``mujoco.Renderer``, shadows,
 reflections and skybox off) beside the naive baseline (MuJoCo's defaults: shadows on; and a new
-Renderer per frame), and the real-time budget this leaves: the share of one core that 500 Hz
-physics + 50 Hz tactile + 15 Hz of both cameras take.
+Renderer per frame), the cost of turning each frame into its ``sensor_msgs/Image`` (what the
+node publishes), and the real-time budget this leaves: the share of one core that 500 Hz
+physics + 50 Hz tactile + 15 Hz of both cameras (render + message) take.
 
 Run: ``MUJOCO_GL=egl .venv/bin/python benchmarks/bench_sim_step_render.py``
 """
@@ -23,6 +24,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from vt_msgs_py.convert import numpy_to_image
 from vt_sim.render import CameraRenderer
 from vt_sim.scene import build_scene
 from vt_sim.scripted import DEFAULT_SEGMENTS, run_grasp_and_lift
@@ -81,10 +83,13 @@ def main() -> None:
             row(f'render {name} {intr.width}x{intr.height} (reused, no shadows)', ours)
             row('  naive: shadows on (4096 map)', shadows, f'x{shadows[0] / ours[0]:.1f}')
             row('  naive: new Renderer per frame', fresh, f'x{fresh[0] / ours[0]:.1f}')
-            render_total += ours[0]
+            frame = cameras.render(name)
+            message = measure(lambda f=frame: numpy_to_image(f.copy(), 'rgb8', 0, 'cam'), 100)
+            row('  + copy into its sensor_msgs/Image', message)
+            render_total += ours[0] + message[0]
     budget = (500 * step[0] + 50 * tactile[0] + 15 * render_total) / 1000
     sys.stdout.write(f'real-time load: {budget * 100:.0f} % of one core for 500 Hz physics, 50 Hz pads, '
-                     f'15 Hz both cameras (median costs)\n')
+                     f'15 Hz both cameras incl. messages (median costs)\n')
 
 
 if __name__ == '__main__':

@@ -1,7 +1,9 @@
 # The embedded default of `make demo`: the simulated rig in a closed loop, in real time.
 #   sim (MuJoCo) --vt1 frames over a pty--> driver --/vt/taxels--> overlay --image_overlay--> bridge
 #   bridge --ws (openpi)--> scripted policy server; bridge --/vt_sim/*_target--> sim
-# Run: .venv/bin/python -m vt_sim.demo  (records every topic under out/, writes a contact sheet and an MP4)
+# Run it:   vt-graph run config/graph/sim_demo.yaml --record out/sim_1     (ends when the episode does)
+# The demo: .venv/bin/python -m vt_sim.demo  (= make demo: this run through vt_runtime's run_graph and
+#           Recorder, with a free port and a private pty link, then the MP4 and the contact sheet)
 # Paths are relative to the checkout root (the working directory of `make demo`).
 description: simulated xArm7 rig, one scripted grasp-and-lift through the real driver, overlay and bridge
 realtime: true
@@ -45,7 +47,7 @@ nodes:
         ee_frame: link_tcp
         policy_port: 18765
         execution_mode: sync
-        record_dir: ''                     # vt_sim.demo records every topic itself
+        record_dir: ''                     # vt-graph run --record records every topic
         zero_service: /vt/zero
   - package: vt_sim
     executable: demo_episode
@@ -53,3 +55,4 @@ nodes:
     parameters:
       - task: lift
         episode_timeout_s: 25.0
+        end_run: true                      # the episode over: vt-graph run / vt_sim.demo stop here

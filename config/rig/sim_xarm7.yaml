@@ -5,9 +5,10 @@
 # Pads: on the inner faces of the xArm finger tips (finger mesh bbox: inner face at y = -/+0.0260032 m in
 # the finger frame); origin = centre of the pad's contact surface, z = outward normal (towards the
 # object), x = towards the fingertip (finger +z). Readings are published in pad axes (axes: identity).
-# Cameras: ideal pinholes (D = 0). external = a D435's factory K scaled to 320x240, in front of the robot and
-# to its left, so the pads' normals (the closing axis) run across the image; wrist = 224x224 on
-# link_eef, looking past the fingertips.
+# Cameras: ideal pinholes (D = 0). external = a D435's factory 640x480 K, 0.37 m from a point 13 cm above
+# the object, in front of the robot, to its left and above, so the pads' normals (the closing axis) run
+# across the image and the gripper (about 180 px wide) stays in view from the start pose through the
+# 12 cm lift; wrist = 224x224 on link_eef, looking past the fingertips.
 robot:
   urdf: ../urdf/xarm7_vt.urdf
   base_frame: link_base
@@ -25,14 +26,14 @@ cameras:
     image_topic: /camera/external/color/image_raw
     info_topic: /camera/external/color/camera_info
     intrinsics:
-      width: 320
-      height: 240
-      K: [308.412, 0.0, 160.660, 0.0, 308.305, 119.706, 0.0, 0.0, 1.0]
+      width: 640
+      height: 480
+      K: [616.8246459960938, 0.0, 321.81976318359375, 0.0, 616.609375, 239.91116333007812, 0.0, 0.0, 1.0]
       D: [0.0, 0.0, 0.0, 0.0, 0.0]
       distortion_model: plumb_bob
     parent: link_base
-    xyz: [0.88, 0.3, 0.32]
-    rpy: [-1.9567498249721564, 0.0, 2.129395642138459]
+    xyz: [0.70, 0.18, 0.295]
+    rpy: [-2.030993574157792, 0.0, 2.1421338066285234]
   - name: wrist
     image_topic: /camera/wrist/color/image_raw
     info_topic: /camera/wrist/color/camera_info
@@ -48,6 +49,8 @@ cameras:
 overlay:
   variant: avg_arrow
   sigma: 1.0
-  lambda: 0.05         # metres of arrow per unit reading: the sim grasp reads ~1, so 5 cm arrows
+  lambda: 0.016        # metres of arrow per unit reading: the grasp reads ~0.93 along +z, so each pad's
+                       # arrow reaches 15 mm into the 40 mm box, about 20 px on screen, heads 10 mm apart
+  binbars: {x: 0.62, y: 0.62, width: 0.02, height: 0.2}   # right of the gripper, inside the contact sheet's crop
   alpha: 0.8
   threshold: 0.05

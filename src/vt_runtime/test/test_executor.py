@@ -212,3 +212,20 @@ def test_shutdown_calls_node_shutdown_and_stops_timers():
     ex.shutdown()
     ex.spin_for(1.0)
     assert node.closed and node.ticks == 3
+
+
+def test_a_node_can_end_the_run_with_a_reason():
+    ex = Executor()
+    ctx = ex.create_context('judge')
+    ticks: list[int] = []
+
+    def tick():
+        ticks.append(ctx.now_ns())
+        if len(ticks) == 3:
+            ctx.request_shutdown('episode over')
+
+    ctx.create_timer(0.1, tick)
+    ex.spin_for(10.0)
+    assert len(ticks) == 3 and ex.shutdown_requested
+    assert ex.shutdown_reason == '/judge: episode over'
+    assert ex.now_ns() == 300_000_000

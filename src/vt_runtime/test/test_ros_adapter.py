@@ -382,3 +382,11 @@ def test_multithreaded_executor_when_the_class_asks(ros: SimpleNamespace, monkey
     _StopsItself.instances.clear()
     assert ros.adapter.spin_node(threaded, 'threaded', ['threaded_node']) == 0
     assert used == ['Recording']
+
+
+def test_request_shutdown_shuts_the_node_context_down(ros: SimpleNamespace) -> None:
+    node = ros.rclpy.node.Node('episode')
+    ctx = ros.adapter.RclpyContext(node)
+    assert node.context.ok()
+    ctx.request_shutdown('episode over')
+    assert not node.context.ok()

@@ -265,3 +265,11 @@ class NodeContext(Protocol):
 
     def call_soon_threadsafe(self, callback: Callable[[], Any]) -> None:
         """Run ``callback`` on the node's executor thread as soon as possible (from any thread)."""
+
+    def request_shutdown(self, reason: str = '') -> None:
+        """End the whole run: a node that judges an episode, or a tool node, says when it is over.
+
+        In-process the executor stops spinning (``vt-graph run`` returns with ``ended_by``); under
+        ROS the node's rclpy context is shut down, so ``spin_node`` returns and the process ends
+        (pair it with ``on_exit`` shutdown in a launch file to end the whole launch).
+        """

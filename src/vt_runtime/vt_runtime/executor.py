@@ -52,6 +52,8 @@ class Executor:
         self._nodes: list[Any] = []
         self._contexts: list[InProcessContext] = []
         self._shutdown = False
+        #: Why the run was asked to end (:meth:`request_shutdown`), or ``None`` while it runs.
+        self.shutdown_reason: str | None = None
         self.bus = TopicBus(self)
         #: Resolved service name -> server, shared by every context of this executor.
         self.bus_services: dict[str, Any] = {}
@@ -198,6 +200,8 @@ class Executor:
         """Process events until ``predicate()`` holds; False after ``timeout_s`` of this clock."""
         deadline = self.now_ns() + int(timeout_s * 1e9)
         while not predicate():
+            if self._shutdown:
+                return False
             if self.realtime:
                 remaining = (deadline - self.now_ns()) / 1e9
                 if remaining <= 0:
@@ -224,8 +228,10 @@ class Executor:
             while (remaining := (end - time.time_ns()) / 1e9) > 0 and not self._shutdown:
                 self.spin_once(remaining)
             return
-        while self._events and self._events[0][0] <= end:
+        while self._events and self._events[0][0] <= end and not self._shutdown:
             self.spin_once()
+        if self._shutdown:
+            return
         self._poll_tasks()
         self._sim_now_ns = max(self._sim_now_ns, end)
 
@@ -235,22 +241,28 @@ class Executor:
             while not self._shutdown:
                 self.spin_once(0.1)
             return
-        while self.spin_once():
+        while not self._shutdown and self.spin_once():
             pass
 
     def pending_events(self) -> int:
         with self._cond:
             return len(self._events)
 
-    def request_shutdown(self) -> None:
-        """Make :meth:`spin` return (thread-safe; e.g. from a signal handler)."""
+    @property
+    def shutdown_requested(self) -> bool:
+        return self._shutdown
+
+    def request_shutdown(self, reason: str = '') -> None:
+        """Make every spin call return (thread-safe: a node, a signal handler, another thread)."""
         with self._cond:
+            if self.shutdown_reason is None:
+                self.shutdown_reason = reason
             self._shutdown = True
             self._cond.notify_all()
 
     def shutdown(self) -> None:
         """Shut down spawned nodes (newest first), then every context."""
-        self.request_shutdown()
+        self.request_shutdown('executor shut down')
         for node in reversed(self._nodes):
             stop = getattr(node, 'shutdown', None)
             if stop is not None:

@@ -296,6 +296,10 @@ class InProcessContext:
     def call_soon_threadsafe(self, callback: Callable[[], Any]) -> None:
         self.executor.call_soon_threadsafe(lambda: self.executor.run_callback(f'{self._name} call_soon', callback))
 
+    def request_shutdown(self, reason: str = '') -> None:
+        self._logger.info(f'requests the end of the run: {reason}' if reason else 'requests the end of the run')
+        self.executor.request_shutdown(f'{self.fully_qualified_name}: {reason}' if reason else self.fully_qualified_name)
+
     def destroy(self) -> None:
         """Cancel timers and subscriptions (the node is gone from the graph)."""
         self.destroyed = True

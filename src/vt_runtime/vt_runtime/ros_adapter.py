@@ -247,6 +247,11 @@ class RclpyContext:
             raise ConfigError(f'node {self.name!r}', 'timer period', f'{period_s!r} s is not positive')
         return self._node.create_timer(period_s, self._guarded('timer', callback))
 
+    def request_shutdown(self, reason: str = '') -> None:
+        """Shut the node's rclpy context down (``Node.context.try_shutdown()``): ``spin_node`` returns."""
+        self._node.get_logger().info(f'requests shutdown: {reason}' if reason else 'requests shutdown')
+        self._node.context.try_shutdown()
+
     def call_soon_threadsafe(self, callback: Callable[[], Any]) -> None:
         """Queue ``callback`` and trigger the guard condition; it runs on the spinning thread."""
         self._queue.append(callback)

@@ -1,113 +1,180 @@
-"""Closed-loop smoke runs of config/graph/sim_demo.yaml on the wall clock (a few seconds each).
+"""Closed-loop runs of config/graph/sim_demo.yaml on the wall clock, checked from their recordings.
 
-The real loop: sim -> vt1 frames over a pty -> driver_node -> (overlay_node) -> bridge_node (sim
-backend) <-> scripted policy server over a websocket -> /vt_sim targets -> IK -> physics.
+The real loop: sim -> vt1 frames over a pty -> driver_node -> overlay_node -> bridge_node (sim
+backend) <-> scripted policy server over a websocket -> /vt_sim targets -> IK -> physics; run by
+vt_runtime's own ``run_graph`` (``vt-graph run`` in a subprocess, and ``python -m vt_sim.demo``).
+
+What the overlay drew is checked against geometry computed without the overlay: the pads' poses
+by MuJoCo forward kinematics of the recorded joint states, projected with the rig's pinhole. The
+overlay image minus the raw image of the same stamp must show, beyond the position markers, each
+pad's arrow along its +z normal (into the object) while both pads press, nothing along -z, and
+nothing but markers before any contact.
+
+Robust to a loaded machine (2 cores shared by several test suites): each run ends by itself once
+the box has been held (the episode node's ``end_run``, about 10 s here) and otherwise only at a
+generous bound (``--duration 60``, episode timeout 60 s), and nothing here times wall-clock
+durations, so CPU load only makes a run longer. Each run has its own policy port and pty link.
 """
 
 from __future__ import annotations
 
-import socket
+import dataclasses
+import subprocess
+import sys
+from pathlib import Path
 
+import cv2
+import imageio.v2 as imageio
 import numpy as np
-import pytest
 
-from vt_msgs_py.convert import image_to_numpy, stamp_to_ns, taxels_to_numpy
-from vt_runtime.context import SENSOR_DATA
-from vt_runtime.executor import Executor
-from vt_runtime.graph import node_entry_points
-from vt_sim.demo import spawn_graph
-from vt_sim.demo_episode import DemoEpisodeNode
-from vt_sim.paths import workspace_root
-from vt_sim.sim_node import SimNode
+from vt_msgs_py.bag import open_bag
+from vt_msgs_py.convert import image_to_numpy, joint_state_to_dict, stamp_to_ns, taxels_to_numpy
+from vt_overlay.rig import load_rig
+from vt_sim.demo import free_port
+from vt_sim.demo import main as demo_main
+from vt_sim.model import SimRig
+from vt_sim.paths import default_rig_file, workspace_root
 
-GRAPH = workspace_root() / 'config' / 'graph' / 'sim_demo.yaml'
+GRAPH = 'config/graph/sim_demo.yaml'
 RAW = '/camera/external/color/image_raw'
 OVERLAY = '/camera/external/color/image_overlay'
+#: a pixel counts as drawn when the overlay changed one of its channels by more than this
+DRAWN = 40
+#: position markers are discs of 3 px at 640x480; anything within this radius of a taxel is "marker"
+MARKER_PX = 6
+#: at rest / pressing means: so for every taxel frame this close to the image (not a transition)
+WINDOW_NS = 100_000_000
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return int(s.getsockname()[1])
+def _overrides(tmp_path: Path) -> list[str]:
+    """A free port and a private pty link (no collision with another run on the machine), a patient episode."""
+    port, link = free_port(), tmp_path / 'pads'
+    return [f'policy_server.port:={port}', f'bridge.policy_port:={port}', f'sim.tactile_link:={link}',
+            f'driver.port:={link}', 'episode.episode_timeout_s:=60.0', 'episode.ready_timeout_s:=60.0']
 
 
-def _overrides(tmp_path, port: int, images: str) -> dict[str, dict]:
-    link = str(tmp_path / 'pads')
-    bridge = {'policy_port': port}
-    if images == RAW:  # no overlay in the graph: the bridge observes the raw images
-        bridge['image_topics'] = [f'observation/image={RAW}', 'observation/wrist_image=/camera/wrist/color/image_raw']
-    return {'sim': {'tactile_link': link}, 'driver': {'port': link}, 'policy_server': {'port': port},
-            'bridge': bridge, 'episode': {'overlay_topic': images, 'episode_timeout_s': 20.0}}
+@dataclasses.dataclass
+class FrameCheck:
+    stamp_ns: int
+    normal: np.ndarray  # (P,) mean normalized z per pad, nearest taxel frame
+    low: float  # smallest and largest pad mean z of the taxel frames within WINDOW_NS of the image
+    high: float
+    along: np.ndarray  # (P,) drawn pixels beyond the markers on the +z arrow path
+    against: np.ndarray  # (P,) drawn pixels beyond the markers on the -z path
+    stray: int  # drawn pixels anywhere beyond the markers' discs
 
 
-def _run(tmp_path, images: str, skip: tuple[str, ...], until_contact_frames: int = 3, raw_too: bool = False) -> dict:
-    seen: dict[str, list] = {'taxels': [], 'images': [], 'raw': []}
-    with Executor(realtime=True) as ex:
-        nodes = spawn_graph(ex, GRAPH, _overrides(tmp_path, _free_port(), images), skip=skip)
-        sim = next(n for n in nodes if isinstance(n, SimNode))
-        episode = next(n for n in nodes if isinstance(n, DemoEpisodeNode))
-        probe = ex.create_context('probe')
-        probe.create_subscription('vt_msgs/msg/TaxelArray', '/vt/taxels',
-                                  lambda m: seen['taxels'].append(taxels_to_numpy(m)), SENSOR_DATA)
-        probe.create_subscription('sensor_msgs/msg/Image', images, lambda m: seen['images'].append(m), SENSOR_DATA)
-        if raw_too:
-            probe.create_subscription('sensor_msgs/msg/Image', RAW, lambda m: seen['raw'].append(m), SENSOR_DATA)
-
-        ex.spin_until(lambda: len(seen['images']) > 0, timeout_s=10.0)
-        seen['mid_start'] = _pad_midpoint_pixel(sim.sim)
-
-        def grasped() -> bool:
-            touching = [f for f in seen['taxels'][-until_contact_frames:] if f.readings[:, :, 2].min() > 0.3]
-            return len(touching) == until_contact_frames and sim.sim.gripper_target() > 0.8
-
-        assert ex.spin_until(grasped, timeout_s=30.0), (
-            f'no grasp: episode {episode.result}, {len(seen["taxels"])} taxel frames, '
-            f'callback errors {ex.callback_errors[:3]}')
-        ex.spin_for(0.2)
-        seen['mid_end'] = _pad_midpoint_pixel(sim.sim)
-        seen['sim_time'] = sim.sim.time
-        seen['errors'] = list(ex.callback_errors)
-    return seen
+def _project(k: np.ndarray, cam_m_base: np.ndarray, points: np.ndarray) -> np.ndarray:
+    cam = points @ cam_m_base[:3, :3].T + cam_m_base[:3, 3]
+    return np.stack([k[0, 0] * cam[:, 0] / cam[:, 2] + k[0, 2], k[1, 1] * cam[:, 1] / cam[:, 2] + k[1, 2]], axis=1)
 
 
-def test_sim_driver_bridge_and_policy_close_the_loop(tmp_path) -> None:
-    """Without the overlay: the policy's approach and close reach the pads through the real driver."""
-    seen = _run(tmp_path, RAW, skip=('overlay',))
-    assert not seen['errors']
-    first, last = seen['taxels'][0].readings, seen['taxels'][-1].readings
-    assert np.abs(first).max() < 0.1  # zeroed at rest
-    assert np.all(last[:, :, 2] > 0.3)  # both pads pressed, +z, after the scripted descent and close
+def check_overlay(recording: Path) -> list[FrameCheck]:
+    """Every external overlay frame of ``recording`` compared with its raw frame (see the module docstring)."""
+    rig = load_rig(default_rig_file())
+    sim = SimRig.from_rig_file(default_rig_file())
+    camera = rig.camera('external')
+    k, lam = camera.intrinsics.K, rig.overlay.lambda_
+    taxels, joints = [], []
+    for message in open_bag(recording, topics=['/vt/taxels', '/joint_states']):
+        msg = message.decode()
+        if message.topic == '/joint_states':
+            joints.append((stamp_to_ns(msg.header.stamp), joint_state_to_dict(msg)))
+        else:
+            frame = taxels_to_numpy(msg)
+            taxels.append((frame.stamp_ns, frame.readings.mean(axis=1)))
+    taxel_stamps = np.array([s for s, _ in taxels])
+    joint_stamps = np.array([s for s, _ in joints])
+    raws: dict[int, np.ndarray] = {}
+    checks = []
+    positions = rig.sensor.positions
+    for message in open_bag(recording, topics=[RAW, OVERLAY]):
+        msg = message.decode()
+        stamp = stamp_to_ns(msg.header.stamp)
+        if message.topic == RAW:
+            raws[stamp] = image_to_numpy(msg)
+            continue
+        raw = raws.pop(stamp, None)
+        t = int(np.argmin(np.abs(taxel_stamps - stamp)))
+        j = int(np.searchsorted(joint_stamps, stamp, side='right')) - 1
+        if raw is None or abs(taxel_stamps[t] - stamp) > 15_000_000 or j < 0:
+            continue
+        drawn = (np.abs(image_to_numpy(msg).astype(int) - raw.astype(int)).max(axis=2) > DRAWN).astype(np.uint8)
+        sim.set_joint_positions(joints[j][1])
+        cam_m_base = np.linalg.inv(sim.body_pose(camera.parent) @ camera.parent_M_cam)
+        markers = np.zeros_like(drawn)
+        paths = []
+        mean = taxels[t][1]
+        for p, pad in enumerate(rig.sensor.pads):
+            base_m_pad = sim.pad_pose(pad.name)
+            to_base = lambda pts, m=base_m_pad: pts @ m[:3, :3].T + m[:3, 3]  # noqa: E731
+            for u, v in _project(k, cam_m_base, to_base(positions)):
+                cv2.circle(markers, (int(round(u)), int(round(v))), MARKER_PX, 1, -1)
+            centre = positions.mean(axis=0)
+            reach = lam * max(float(mean[p, 2]), 0.9)  # at rest: where the grasp's arrow would be
+            paths.append([_project(k, cam_m_base, to_base(np.array([centre + sign * 0.3 * reach * np.eye(3)[2],
+                                                                     centre + sign * 0.8 * reach * np.eye(3)[2]])))
+                          for sign in (1.0, -1.0)])
+        beyond = drawn * (1 - markers)
+
+        def on_path(segment: np.ndarray, image: np.ndarray = beyond) -> int:
+            mask = np.zeros_like(image)
+            a, b = (tuple(int(round(c)) for c in point) for point in segment)
+            cv2.line(mask, a, b, 1, 3)
+            return int((image * mask).sum())
+
+        window = np.abs(taxel_stamps - stamp) <= WINDOW_NS
+        z = np.array([taxels[i][1][:, 2] for i in np.flatnonzero(window)])
+        checks.append(FrameCheck(stamp, mean[:, 2].copy(), float(z.min()), float(z.max()), np.array([on_path(s[0]) for s in paths]),
+                                 np.array([on_path(s[1]) for s in paths]), int(beyond.sum())))
+    return checks
 
 
-def _pad_midpoint_pixel(sim) -> np.ndarray:
-    """Where the external camera sees the point halfway between the two pad centres (pixels)."""
-    camera = sim.rig.camera('external')
-    cam_m_base = np.linalg.inv(sim.body_pose(camera.parent) @ camera.parent_M_cam)
-    mid = (sim.pad_pose('left')[:3, 3] + sim.pad_pose('right')[:3, 3]) / 2
-    x, y, z = cam_m_base[:3, :3] @ mid + cam_m_base[:3, 3]
-    k = camera.intrinsics.K
-    return np.array([k[0, 0] * x / z + k[0, 2], k[1, 1] * y / z + k[1, 2]])
+def assert_overlay_shows_contact(checks: list[FrameCheck]) -> None:
+    rest = [c for c in checks if c.low > -0.05 and c.high < 0.05]
+    pressing = [c for c in checks if c.low > 0.5]
+    assert len(rest) >= 3 and len(pressing) >= 3, (
+        f'{len(checks)} overlay frames, {len(rest)} at rest, {len(pressing)} with both pads pressing')
+    stray = [c.stray for c in rest]
+    assert max(stray) <= 3, f'at rest the overlay drew beyond its markers: {stray} px'
+    shown = [c for c in pressing if np.all(c.along >= 4)]
+    assert len(shown) >= 3 and len(shown) >= len(pressing) // 2, (
+        f'arrows along +z in only {len(shown)} of {len(pressing)} pressing frames: '
+        f'{[c.along.tolist() for c in pressing[:10]]}')
+    assert all(c.against.max() == 0 for c in pressing), 'drawn along -z (out of the object) while pressing'
 
 
-@pytest.mark.skipif('overlay_node' not in node_entry_points().get('vt-overlay', {}),
-                    reason='vt_overlay has not registered overlay_node yet (issue 4)')
-def test_the_overlay_shows_contact_during_the_grasp(tmp_path) -> None:
-    """Between the pads the overlay equals the raw frame at rest, and carries the contact arrows in the grasp."""
-    seen = _run(tmp_path, OVERLAY, skip=(), raw_too=True)
-    assert not seen['errors']
-    raw = {stamp_to_ns(m.header.stamp): image_to_numpy(m) for m in seen['raw']}
-    pairs = [(raw[stamp_to_ns(m.header.stamp)], image_to_numpy(m)) for m in seen['images']
-             if stamp_to_ns(m.header.stamp) in raw]
-    assert len(pairs) > 10
+def test_vt_graph_run_of_the_demo_graph_records_the_overlay_showing_contact(tmp_path: Path) -> None:
+    """``vt-graph run config/graph/sim_demo.yaml --duration 60 --record OUT``: exit 0, contact in the overlay.
 
-    def drawn_near(pair: tuple[np.ndarray, np.ndarray], pixel: np.ndarray, radius: int = 2) -> int:
-        u, v = (int(round(c)) for c in pixel)
-        window = (slice(v - radius, v + radius + 1), slice(u - radius, u + radius + 1))
-        diff = np.abs(pair[0][window].astype(int) - pair[1][window].astype(int)).max(axis=2)
-        return int(np.sum(diff > 30))
+    The episode ends the run (about 10 s unloaded); 60 s only bounds it on a loaded machine.
+    """
+    out = tmp_path / 'run'
+    command = [str(Path(sys.executable).with_name('vt-graph')), '--log-level', 'info', 'run', GRAPH,
+               '--duration', '60', '--record', str(out), '--no-progress',
+               *(arg for p in _overrides(tmp_path) for arg in ('--param', p))]
+    done = subprocess.run(command, cwd=workspace_root(), capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, f'exit {done.returncode}\n{done.stdout[-2000:]}\n{done.stderr[-4000:]}'
+    assert 'recorded' in done.stdout and str(out) in done.stdout
+    assert 'ending the run: object held' in done.stderr, done.stderr[-3000:]  # the episode ended it: lifted
+    assert_overlay_shows_contact(check_overlay(out))
 
-    at_rest = drawn_near(pairs[0], seen['mid_start'])
-    in_contact = drawn_near(pairs[-1], seen['mid_end'])
-    assert at_rest == 0, f'{at_rest} px drawn between the open pads before any contact'
-    # 5x5 px around the midpoint: the contact arrows cover it all; position markers alone leave it untouched.
-    assert in_contact >= 15, f'only {in_contact} of 25 px drawn between the pads during the grasp'
+
+def test_the_demo_lifts_the_box_and_writes_its_products(tmp_path: Path, capsys, monkeypatch) -> None:
+    """``python -m vt_sim.demo``: the same graph through run_graph, ended by the episode; MP4 + sheet; exit 0."""
+    monkeypatch.chdir(tmp_path)  # started anywhere: it runs the graph in the checkout root, writes to --out here
+    out = tmp_path / 'demo'
+    params = [arg for p in _overrides(tmp_path) if p.startswith('episode.') for arg in ('--param', p)]
+    status = demo_main(['--out', 'demo', '--timeout', '120', *params])
+    printed = capsys.readouterr().out
+    assert status == 0, printed
+    assert Path.cwd() == tmp_path  # given back
+    assert 'LIFTED: yes' in printed and 'ended by /episode' in printed
+    assert f'vt-graph run {GRAPH} --record {out / "recording"}' in printed
+    assert_overlay_shows_contact(check_overlay(out / 'recording'))
+    video = imageio.get_reader(out / 'external_overlay.mp4')
+    first = video.get_data(0)
+    assert first.shape == (480, 640, 3) and video.count_frames() > 30
+    sheet = imageio.imread(out / 'contact_sheet.png')
+    assert sheet.shape == (2 * (360 + 30), 4 * 480, 3)
+    assert 'contact sheet: ' in printed and 'mean normal reading per pad' in printed

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from vt_msgs_py.testing import shared_data
 from vt_overlay.geometry import rpy_matrix
 from vt_overlay.kinematics import RobotModel, forward_kinematics
 from vt_sim.config import ARM_JOINTS
@@ -15,7 +15,6 @@ from vt_sim.errors import SimModelError
 from vt_sim.model import PUBLISHED_JOINTS, SimRig
 from vt_sim.urdf_chain import parse_urdf
 
-JOINTS_JSON = Path('/work/shared/data/xarm7/joints.json')
 LINKS = ('link1', 'link2', 'link3', 'link4', 'link5', 'link6', 'link7', 'link_eef', 'xarm_gripper_base_link',
          'left_outer_knuckle', 'left_finger', 'left_inner_knuckle', 'right_outer_knuckle', 'right_finger',
          'right_inner_knuckle', 'link_tcp')
@@ -50,11 +49,10 @@ def test_body_poses_match_pinocchio_fk(sim: SimRig) -> None:
             np.testing.assert_allclose(got[:3, :3], pose[:3, :3], atol=1e-9, err_msg=link)
 
 
-@pytest.mark.skipif(not JOINTS_JSON.is_file(), reason='shared/data/xarm7/joints.json is not on this machine')
 @pytest.mark.parametrize('drive', [0.0, 0.85])
 def test_finger_poses_match_joints_json_when_driven(sim: SimRig, drive: float) -> None:
     """Driven by the actuator (not teleported): the equality-coupled fingers reach the URDF poses."""
-    derived = json.loads(JOINTS_JSON.read_text())['derived_link_eef_to']
+    derived = json.loads(shared_data('xarm7/joints.json').read_text())['derived_link_eef_to']
     sim.reset(gripper=0.0)
     sim.set_gripper_target(drive)
     sim.step(1000)  # 2 s: plenty to settle in free space

@@ -79,3 +79,26 @@ def test_rendered_silhouette_matches_the_rig_pinhole(sim: SimRig, camera: str) -
     # Sub-pixel check of the principal point: the silhouette's centre of the bbox vs the projection's.
     assert abs((cols.min() + cols.max()) / 2 - (u.min() + u.max()) / 2) < 0.75
     assert abs((rows.min() + rows.max()) / 2 - (v.min() + v.max()) / 2) < 0.75
+
+
+def test_the_grasp_is_large_enough_in_the_external_view_to_read_the_overlay(rig_file) -> None:
+    """Closed on the box (and lifted), the pads are far apart on screen and the gripper fills a good share."""
+    from vt_sim.scene import build_scene
+    from vt_sim.scripted import DEFAULT_SEGMENTS, run_grasp_and_lift
+
+    sim, _ = build_scene(rig_file)
+    config = sim.rig.camera('external')
+    k = config.intrinsics.K
+    run_grasp_and_lift(sim, DEFAULT_SEGMENTS[:3])  # approach, descend, close: the box between the pads
+    cam_m_base = np.linalg.inv(sim.body_pose(config.parent) @ config.parent_M_cam)
+    pixels = []
+    for pad in ('left', 'right'):
+        x, y, z = transform_points(cam_m_base, sim.pad_pose(pad)[:3, 3][None])[0]
+        pixels.append((k[0, 0] * x / z + k[0, 2], k[1, 1] * y / z + k[1, 2]))
+    (u0, v0), (u1, v1) = pixels
+    assert np.hypot(u1 - u0, v1 - v0) > 45, pixels  # a 40 mm box: the pads' arrows have room to show
+    margin = 0.05 * config.intrinsics.width
+    assert all(margin < u < config.intrinsics.width - margin and margin < v < config.intrinsics.height - margin
+               for u, v in pixels), pixels
+    gripper = np.isin(_segmentation(sim, 'external'), list(_gripper_geoms(sim)))
+    assert gripper.mean() > 0.015, f'the fingers cover only {gripper.mean():.1%} of the image'

@@ -58,7 +58,7 @@ def test_rates_stamps_and_formats(graph) -> None:
     names = list(joint_state_to_dict(seen['joints'][-1]))
     assert names == [f'joint{i}' for i in range(1, 8)] + ['drive_joint']
     image = image_to_numpy(seen['image'][-1])
-    assert image.shape == (240, 320, 3) and seen['image'][-1].encoding == 'rgb8'
+    assert image.shape == (480, 640, 3) and seen['image'][-1].encoding == 'rgb8'
     assert image_to_numpy(seen['wrist'][-1]).shape == (224, 224, 3)
     info = camera_info_to_intrinsics(seen['info'][-1])
     np.testing.assert_allclose(info.K, node.sim.rig.camera('external').intrinsics.K)
@@ -125,5 +125,10 @@ def test_read_state_refuses_stale_joint_states() -> None:
 
 
 def test_readme_documents_the_parameters() -> None:
+    from vt_sim.demo_episode import Params as EpisodeParams
+    from vt_sim.scripted_policy_node import Params as PolicyParams
+
     readme = (workspace_root() / 'src' / 'vt_sim' / 'README.md').read_text()
-    assert parameter_table(Params) in readme
+    for node, params in (('sim_node', Params), ('demo_episode', EpisodeParams), ('scripted_policy', PolicyParams)):
+        section = readme.split(f'### `{node}`\n', 1)[1].split('\n#', 1)[0]
+        assert section.strip() == parameter_table(params).strip(), node

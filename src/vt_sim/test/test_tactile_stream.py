@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 
-from vt_msgs_py.convert import taxels_to_numpy
+from vt_msgs_py.convert import stamp_to_ns, taxels_to_numpy
 from vt_runtime.context import SENSOR_DATA
 from vt_runtime.executor import Executor
 from vt_sensor_driver.driver_node import DriverNode
@@ -14,6 +15,7 @@ from vt_sensor_driver.protocols.vt1 import Vt1Parser
 from vt_sim.config import ObjectConfig, SimConfig
 from vt_sim.model import SimRig
 from vt_sim.response import ResponseConfig
+from vt_sim.sim_node import SimNode
 from vt_sim.tactile_stream import PtyTactileLink, TactileSampler, device_time_us, encode_sample
 
 
@@ -89,3 +91,32 @@ def test_the_real_driver_publishes_the_sims_press_as_positive_z_microtesla(rig_f
     np.testing.assert_allclose(last, expected, atol=1.5)  # counts are integers: +-1 count rounding
     assert int(np.argmax(last[0, :, 2])) == 4 and last[0, 4, 2] > 300.0
     assert np.abs(last[1]).max() < 1.5
+
+
+def test_taxel_stamps_stay_on_the_camera_clock_when_the_sim_drops_backlog(tmp_path) -> None:
+    """A 0.6 s stall of the executor: the sim drops the physics backlog, and the driver's stamps keep up.
+
+    The pads' vt1 device clock is the node clock since start, so after the stall the driver's
+    clock-offset estimate still maps each frame onto the camera stamps' clock (with the sim time
+    as device clock it lags by the dropped time for the estimator's whole window, seconds).
+    """
+    link = str(tmp_path / 'pads')
+    taxels: list[int] = []
+    images: list[int] = []
+    with Executor(realtime=True) as ex:
+        sim = ex.spawn(SimNode, 'sim', parameters={'tactile_link': link, 'cameras': ['wrist']})
+        ex.spawn(DriverNode, 'driver', parameters={'port': link, 'baseline_samples': 5, 'counts_to_microtesla': 1.0})
+        probe = ex.create_context('probe')
+        probe.create_subscription('vt_msgs/msg/TaxelArray', '/vt/taxels/raw',
+                                  lambda m: taxels.append(stamp_to_ns(m.header.stamp)), SENSOR_DATA)
+        probe.create_subscription('sensor_msgs/msg/Image', '/camera/wrist/color/image_raw',
+                                  lambda m: images.append(stamp_to_ns(m.header.stamp)), SENSOR_DATA)
+        assert ex.spin_until(lambda: len(taxels) >= 50, timeout_s=30.0), f'{len(taxels)} taxel frames'
+        stall = probe.create_timer(0.01, lambda: (stall.cancel(), time.sleep(0.6)))
+        assert ex.spin_until(lambda: sim.dropped_s > 0.3, timeout_s=10.0), f'dropped {sim.dropped_s} s'
+        after = len(images)
+        assert ex.spin_until(lambda: len(images) >= after + 20, timeout_s=30.0)
+    stamps = np.array(taxels)
+    offsets = [int(np.min(np.abs(stamps - image))) for image in images[after:]]
+    # 50 Hz frames: every image has a frame within 10 ms of it, plus the estimator's jitter
+    assert max(offsets) < 15_000_000, f'nearest taxel frame per image after the stall, ms: {np.array(offsets) / 1e6}'

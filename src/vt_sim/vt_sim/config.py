@@ -29,7 +29,7 @@ class ObjectConfig:
     xy: tuple[float, float] = (0.42, 0.0)
     mass: float = 0.08
     friction: float = 1.0
-    rgba: tuple[float, float, float, float] = (0.85, 0.25, 0.15, 1.0)
+    rgba: tuple[float, float, float, float] = (0.62, 0.8, 0.52, 1.0)  # pale green: the cyan and magenta pads stand out
 
 
 @dataclasses.dataclass(frozen=True)

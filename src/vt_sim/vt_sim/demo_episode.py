@@ -7,10 +7,17 @@ A node, so the graph file holds it next to the sim, driver, overlay, bridge and 
 2. calls the bridge's ``/vt/policy/start_episode`` (which re-zeroes the pads through ``/vt/zero``);
 3. follows ``/vt_sim/object_pose`` and ``/vt/taxels``: the episode counts as lifted when the object
    stays more than ``lift_height_m`` above the table for ``hold_s``; it ends then, or after
-   ``episode_timeout_s``, and calls ``/vt/policy/stop_episode``.
+   ``episode_timeout_s``, and calls ``/vt/policy/stop_episode``;
+4. with ``end_run: true`` (the demo graph), once stop_episode has answered (or ``stop_wait_s``
+   later) it ends the whole in-process run: ``vt-graph run`` and ``vt_sim.demo`` stop there
+   instead of at ``--duration``.
 
 :attr:`DemoEpisodeNode.result` holds what happened (for ``vt_sim.demo``'s summary) once
 :attr:`DemoEpisodeNode.finished` is set.
+
+Ending the run goes through :meth:`NodeContext.request_shutdown`: in-process every spin returns
+and ``vt-graph run`` reports ``ended by /episode: <reason>``; under ROS the node's rclpy context is
+shut down and its process exits.
 """
 
 from __future__ import annotations
@@ -36,7 +43,11 @@ class Params:
     episode_timeout_s: float = param(25.0, 'end the episode after this long, s', range=(1.0, 600.0))
     lift_height_m: float = param(0.05, 'lifted: object bottom this far above the table, m', range=(0.001, 1.0))
     hold_s: float = param(1.0, 'lifted for this long ends the episode, s', range=(0.0, 60.0))
-    contact_threshold: float = param(0.2, 'normalized |z| counted as contact', range=(0.0, 1.0))
+    contact_threshold: float = param(0.2, 'normalized reading along z counted as contact', range=(0.0, 1.0))
+    end_run: bool = param(False, 'when the episode is over, end the in-process run (vt-graph run, vt_sim.demo) '
+                          '(NodeContext.request_shutdown)', read_only=True)
+    stop_wait_s: float = param(2.0, 'end_run: wait this long at most for stop_episode to answer, s',
+                               range=(0.0, 60.0))
 
 
 @dataclasses.dataclass
@@ -67,6 +78,8 @@ class DemoEpisodeNode:
         self._lift_since: int | None = None
         self._created_ns = ctx.now_ns()
         self._start_ns: int | None = None
+        self._finished_ns: int | None = None
+        self._stopping: Any = None
         self._state = 'waiting'
         ctx.create_subscription('sensor_msgs/msg/JointState', '/joint_states', lambda _m: self._seen.add('joints'),
                                 SENSOR_DATA)
@@ -100,7 +113,9 @@ class DemoEpisodeNode:
 
     def _tick(self) -> None:
         p, now = self.params, self._ctx.now_ns()
-        if self._state == 'waiting':
+        if self._state == 'done':
+            self._end_run_when_stopped(now)
+        elif self._state == 'waiting':
             if {'joints', 'overlay', 'taxels'} <= self._seen and self._start.service_is_ready():
                 self._state = 'starting'
                 request = new_message('vt_msgs/srv/StartEpisode_Request')
@@ -140,10 +155,21 @@ class DemoEpisodeNode:
         if self._state == 'done':
             return
         self._state = 'done'
+        self._finished_ns = self._ctx.now_ns()
         self.result.reason = reason
         self.result.duration_s = self._elapsed()
         if self._start_ns is not None and self._stop.service_is_ready():
-            self._stop.call_async(new_message('std_srvs/srv/Trigger_Request'))
+            self._stopping = self._stop.call_async(new_message('std_srvs/srv/Trigger_Request'))
         self._log.info(f'episode finished: {reason}')
-        self._timer.cancel()
+        if not self.params.end_run:
+            self._timer.cancel()
         self.finished.set()
+
+    def _end_run_when_stopped(self, now: int) -> None:
+        """``end_run``: end the run once stop_episode answered or ``stop_wait_s`` passed."""
+        waited = (now - (self._finished_ns or now)) / 1e9
+        if self._stopping is not None and not self._stopping.done() and waited < self.params.stop_wait_s:
+            return
+        self._timer.cancel()
+        self._log.info(f'ending the run: {self.result.reason}')
+        self._ctx.request_shutdown(self.result.reason)

@@ -7,7 +7,7 @@ pixel is where :mod:`vt_overlay` projects the same 3-D point (tested).
 Example::
 
     cameras = CameraRenderer(sim)
-    rgb = cameras.render('external')     # (240, 320, 3) uint8, RGB
+    rgb = cameras.render('external')     # (480, 640, 3) uint8, RGB
 """
 
 from __future__ import annotations

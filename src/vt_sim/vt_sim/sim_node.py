@@ -23,6 +23,9 @@ Services: ``/vt_sim/reset`` (``std_srvs/Trigger``): arm to the start pose, objec
 Every sample is stamped with the sim instant it describes, mapped onto the node clock
 (``start + sim time``); on the wall clock the physics catches up in chunks of one timer period,
 and a backlog beyond ``max_lag_s`` (a stalled CPU) is dropped and counted rather than run fast.
+The pads' ``vt1`` device clock is the node clock since start (not the sim time, which falls behind
+by what was dropped), so the driver's clock-offset estimate keeps the taxel stamps on the camera
+stamps' clock through a stall.
 """
 
 from __future__ import annotations
@@ -124,6 +127,7 @@ class SimNode:
         self._tactile_period = 1.0 / p.tactile_rate_hz
         self._camera_period = 1.0 / p.camera_rate_hz
         self._start_ns = ctx.now_ns()
+        self._origin_ns = self._start_ns  # the pads' device clock counts from here, on the node clock
         self._next_tactile = 0.0
         self._next_camera = 0.0
         self.dropped_s = 0.0
@@ -172,7 +176,9 @@ class SimNode:
         sample = self.sampler.sample()
         self.tactile_samples += 1
         if self.link is not None:
-            self.link.send(sample)
+            # device clock = node clock since start: it keeps pace with the camera stamps when a
+            # stalled CPU makes the node drop physics backlog (the sim clock would fall behind)
+            self.link.send(sample, (self.stamp_ns() - self._origin_ns) / 1e9)
         if self.direct is not None:
             self.direct.publish(sample, self.stamp_ns())
 

@@ -5,8 +5,10 @@ counts (:mod:`vt_sim.response`). :class:`PtyTactileLink` writes each sample as o
 to a pseudo-terminal made by the sensor driver's own :class:`~vt_sensor_driver.fake_device.FakeDevice`
 (its pty and stable-symlink machinery; the fake's signal-model thread is never started: the
 physics is the sample clock), so the real ``DriverNode`` reads, checks, stamps and normalizes the
-sim's readings exactly as it would a pad's. ``device_time_us`` is the sim clock, so the driver's
-clock-offset estimate maps each sample back to the sim instant it was computed at.
+sim's readings exactly as it would a pad's. ``device_time_us`` is the sim clock by default, so the
+driver's clock-offset estimate maps each sample back to the sim instant it was computed at; the sim
+node passes its own device clock instead (the node clock since start, which keeps running when
+physics backlog is dropped, as a real pad's oscillator would).
 
 Frames are encoded by :func:`vt_sensor_driver.protocols.vt1.encode_frame` (the single ``vt1``
 encoder of the workspace) behind :func:`encode_sample`.
@@ -74,9 +76,13 @@ def device_time_us(sim_time_s: float) -> int:
     return int(round(sim_time_s * 1e6)) % 2**32
 
 
-def encode_sample(sample: TactileSample, seq: int) -> bytes:
-    """One ``vt1`` frame for ``sample`` (device time = sim time, saturated flag as measured)."""
-    return encode_frame(sample.counts, seq, device_time_us(sample.sim_time_s), saturated=sample.saturated)
+def encode_sample(sample: TactileSample, seq: int, device_time_s: float | None = None) -> bytes:
+    """One ``vt1`` frame for ``sample`` (saturated flag as measured).
+
+    :param device_time_s: the device clock of the frame, seconds (default: the sample's sim time).
+    """
+    clock = sample.sim_time_s if device_time_s is None else device_time_s
+    return encode_frame(sample.counts, seq, device_time_us(clock), saturated=sample.saturated)
 
 
 class PtyTactileLink:
@@ -106,14 +112,16 @@ class PtyTactileLink:
         """Create the pty (and its link); return :attr:`path`."""
         return self.device.open()
 
-    def send(self, sample: TactileSample) -> bool:
+    def send(self, sample: TactileSample, device_time_s: float | None = None) -> bool:
         """Write one frame now; ``False`` when the pty took less than the whole frame.
+
+        :param device_time_s: the frame's device clock, seconds (default: the sample's sim time).
 
         A pty nobody reads fills up (about 4 KB on Linux) and then drops bytes, as a UART FIFO
         does; the driver resynchronises on the next sync and counts the loss, so a short write is
         only counted here, never retried.
         """
-        frame = encode_sample(sample, self.seq)
+        frame = encode_sample(sample, self.seq, device_time_s)
         self.seq = (self.seq + 1) % 2**32
         written = self.device.write_raw(frame)
         if written < len(frame):

@@ -77,7 +77,8 @@ def summarize(result: RunResult) -> str:
     span = (result.end_ns - result.start_ns) / 1e9
     clock = 'wall clock' if result.realtime else 'simulated clock'
     lines = [f'{result.graph.path.name}: ran {len(result.nodes)} node(s) for {span:.2f} s ({clock}) '
-             f'in {result.wall_s:.2f} s' + (' (interrupted)' if result.interrupted else '')]
+             f'in {result.wall_s:.2f} s' + (' (interrupted)' if result.interrupted else '')
+             + (f' (ended by {result.ended_by})' if result.ended_by else '')]
     if result.player is not None:
         p = result.player
         lines.append(f'  replayed {p.bag}: {p.decoded} messages decoded and delivered, {p.copied_raw} copied '

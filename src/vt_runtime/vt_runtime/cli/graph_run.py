@@ -66,6 +66,8 @@ class RunResult:
     end_ns: int
     wall_s: float
     interrupted: bool = False
+    #: The reason a node gave when it ended the run (``NodeContext.request_shutdown``), else ``None``.
+    ended_by: str | None = None
     player: Player | None = None
     recorder: Recorder | None = None
 
@@ -122,13 +124,15 @@ def run_graph(config: RunConfig) -> RunResult:
             raise GraphRuntimeError(f'{graph.path.name}: failed at {executor.now_ns()} ns: {exc}') from exc
     finally:
         end_ns = executor.now_ns()
+        ended_by = executor.shutdown_reason if executor.shutdown_requested else None
         executor.shutdown()
         if recorder is not None:
             recorder.finish()
     return RunResult(
         graph=graph, realtime=realtime, nodes=nodes, delivered=dict(executor.bus.delivered),
         callback_errors=list(executor.callback_errors), start_ns=start_ns, end_ns=end_ns,
-        wall_s=time.monotonic() - wall_start, interrupted=interrupted, player=player, recorder=recorder,
+        wall_s=time.monotonic() - wall_start, interrupted=interrupted, ended_by=ended_by, player=player,
+        recorder=recorder,
     )
 
 
@@ -143,7 +147,7 @@ def _spin(executor: Executor, config: RunConfig, player: Player | None) -> None:
     total = None if end is None else (end - begin) / 1e9
     with tqdm(total=total, unit='s', desc='graph', disable=None if config.progress else True,
               bar_format='{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]') as bar:
-        while True:
+        while not executor.shutdown_requested:
             if end is not None and executor.now_ns() >= end:
                 break
             if end is None and player is not None and player.done:

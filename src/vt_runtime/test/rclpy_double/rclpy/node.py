@@ -83,6 +83,11 @@ class Node:
         self.destroyed = False
         self.executor: Any = None
 
+    # node.py: @property def context(self) -> Context  ("Get the context associated with the node.")
+    @property
+    def context(self) -> Context:
+        return self._context
+
     # --- identity, clock, logger, names --------------------------------------------------------
     def get_name(self) -> str:
         return self._name
