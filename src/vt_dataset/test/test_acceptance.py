@@ -57,12 +57,15 @@ def test_thresholds_are_configurable():
 
 
 def test_gripper_hysteresis_counts_one_grasp_through_noise():
-    config = GripperConfig()
-    closure = config.closure(np.array([0.0, 0.4, 0.55, 0.45, 0.8, 0.5, 0.3, 0.7, 0.1]))
+    config = GripperConfig()                    # closed above 0.3 of the stroke, open again below 0.15
+    closure = config.closure(0.85 * np.array([0.0, 0.2, 0.35, 0.25, 0.6, 0.2, 0.1, 0.5, 0.05]))
     closed = closed_states(closure, config)
     assert closed.tolist() == [False, False, True, True, True, True, False, True, False]
     assert close_events(closed) == 2
     assert grasp_command(closed).tolist() == [-1, -1, 1, 1, 1, 1, -1, 1, -1]
+    # closing on a 5 cm cube stalls the xArm gripper at ~0.41 of its stroke: still a grasp, held
+    stalled = closed_states(config.closure(np.array([0.0, 0.1, 0.3, 0.35, 0.35, 0.35, 0.05])), config)
+    assert stalled.tolist() == [False, False, True, True, True, True, False] and close_events(stalled) == 1
     reversed_gripper = GripperConfig('finger', open_position=850.0, closed_position=0.0)
     assert reversed_gripper.closure(np.array([850.0, 425.0, 0.0])).tolist() == [0.0, 0.5, 1.0]
     assert leading_idle_count(np.array([True, True, False, True])) == 2

@@ -38,14 +38,23 @@ def test_partial_removes_the_control():
     assert part.r == pytest.approx(float(np.corrcoef(rx, ry)[0, 1]))
 
 
-def test_against_scipy_when_available():
-    stats = pytest.importorskip('scipy.stats')
-    special = pytest.importorskip('scipy.special')
-    rng = np.random.default_rng(7)
-    for n in (4, 11, 40):
-        x, y = rng.normal(size=n), rng.normal(size=n)
-        ours, ref = pearson(x, y), stats.pearsonr(x, y)
-        assert ours.r == pytest.approx(ref[0], abs=1e-12) and ours.p == pytest.approx(ref[1], rel=1e-9)
-    for a, b, x in ((0.5, 0.5, 0.3), (20.0, 0.5, 0.9), (1.5, 0.5, 0.01)):
-        assert betainc(a, b, x) == pytest.approx(float(special.betainc(a, b, x)), rel=1e-12)
+# References computed once with SciPy 1.17 (scipy.stats.pearsonr, scipy.special.betainc, and the
+# t distribution for the partial r), so the test runs, and checks, without SciPy installed.
+X11 = np.array([-0.492, -0.62, 0.49, 0.357, 0.105, -0.93, -0.029, 0.695, -1.344, -0.458, -1.901])
+Y11 = np.array([-1.29, -1.842, -0.235, -1.267, 0.271, 0.157, -0.187, -2.517, -0.539, -0.049, 0.113])
+
+
+def test_against_scipy_reference_values():
+    x4, y4 = np.array([0.001, 0.299, -0.274, -0.891]), np.array([-0.455, -0.992, 0.06, 1.34])
+    for x, y, r, p in ((x4, y4, -0.9993792654721559, 0.0006207345278439469),
+                       (X11, Y11, -0.39010087019722095, 0.23559457902827394)):
+        ours = pearson(x, y)
+        assert ours.r == pytest.approx(r, abs=1e-12) and ours.p == pytest.approx(p, rel=1e-9)
+    part = partial(X11, Y11, np.sqrt(np.arange(11.0)))
+    assert part.dof == 8
+    assert part.r == pytest.approx(-0.3219846172832344, abs=1e-12) and part.p == pytest.approx(0.3642504334240196,
+                                                                                               rel=1e-9)
+    for a, b, x, want in ((0.5, 0.5, 0.3, 0.36901011956554536), (20.0, 0.5, 0.9, 0.041327483918087285),
+                          (1.5, 0.5, 0.01, 0.0004256932865778925)):
+        assert betainc(a, b, x) == pytest.approx(want, rel=1e-12)
     assert math.isnan(t_test_p(0.5, 0))

@@ -60,9 +60,9 @@ def test_actions_and_state_match_the_script(exported):
     # 20 mm/s and 0.1 rad/s about world z at 10 Hz: 2 mm and 0.01 rad per step (float32)
     assert actions[:, :3] == pytest.approx(np.tile([0.002, 0.0, 0.0], (30, 1)), abs=1e-7)
     assert actions[:, 3:6] == pytest.approx(np.tile([0.0, 0.0, 0.01], (30, 1)), abs=1e-6)
-    # grasp of the next tick: closed (closure > 0.6) from 2.2 s, open (< 0.4) from 3.6 s; frame j is tick 10 + j
+    # grasp of the next tick: closed (closure > 0.3) from 2.2 s, open (< 0.15) from 3.7 s; frame j is tick 10 + j
     grasp = actions[:, 6]
-    closed_ticks = [k for k in range(11, 41) if 2.2 - 1e-9 <= k / 10 < 3.6 - 1e-9]
+    closed_ticks = [k for k in range(11, 41) if 2.2 - 1e-9 <= k / 10 < 3.7 - 1e-9]
     assert np.flatnonzero(grasp > 0).tolist() == [k - 11 for k in closed_ticks]
     assert set(grasp.tolist()) == {-1.0, 1.0}
     # state: the tool position at tick 10 + j, the tilt in the rotation vector, grasp duplicated

@@ -11,7 +11,13 @@ import pytest
 
 from vt_dataset.errors import DatasetError, LayoutError
 from vt_dataset.lerobot.layout import DatasetLayout, VectorFeature, VideoFeature
-from vt_dataset.lerobot.stats import aggregate_stats, estimate_num_samples, sample_indices
+from vt_dataset.lerobot.stats import (
+    ImageStats,
+    aggregate_stats,
+    auto_downsample_height_width,
+    estimate_num_samples,
+    sample_indices,
+)
 from vt_dataset.lerobot.validate import check, validate
 from vt_dataset.lerobot.video import probe
 from vt_dataset.lerobot.writer import EpisodeWriter, prepare_root, write_meta
@@ -70,6 +76,23 @@ def test_layout_read_back(tmp_path: Path):
     assert agg['actions']['count'].tolist() == [8]
     assert agg['state']['mean'] == pytest.approx(np.mean([[k, 2 * k, e] for e, n in enumerate((5, 3))
                                                           for k in range(n)], axis=0))
+
+
+@pytest.mark.parametrize('shape', [(224, 224, 3), (480, 640, 3), (600, 320, 3)])
+def test_image_stats_equal_lerobots_float_definition(shape):
+    """compute_episode_stats: sampled frames, CHW stride-downsampled above 300 px, / 255, per channel."""
+    rng = np.random.default_rng(len(shape) + shape[0])
+    frames = rng.integers(0, 256, (7, *shape), dtype=np.uint8)
+    frames[3, :, :, 1] = 17                     # a flat channel somewhere
+    stats = ImageStats(len(frames))
+    for k, frame in enumerate(frames):
+        stats.add(k, frame)
+    chw = np.stack([auto_downsample_height_width(np.transpose(f, (2, 0, 1))) for f in frames]).astype(np.float64) / 255
+    got = stats.result()
+    assert got['count'].tolist() == [7]
+    for name, fn in (('min', np.min), ('max', np.max), ('mean', np.mean), ('std', np.std)):
+        want = fn(chw, axis=(0, 2, 3)).reshape(3, 1, 1)
+        np.testing.assert_allclose(got[name], want, rtol=1e-9, atol=1e-12, err_msg=name)
 
 
 def test_image_sampling_follows_lerobot():

@@ -32,6 +32,7 @@ def test_demo_statistics_table_hand_computed():
     assert cube.steps_std == pytest.approx(2.0)          # sample std of 4, 6, 8
     assert (cube.steps_min, cube.steps_max) == (4, 8)
     assert cube.seconds_mean == pytest.approx(0.6) and cube.seconds_std == pytest.approx(0.2)
+    assert (cube.seconds_min, cube.seconds_max) == pytest.approx((0.4, 0.8))
     assert cube.grasps_median == 2.0
     assert cube.contact_percent == pytest.approx((50.0 + 200 / 3) / 2)
     assert cube.contact_onsets == pytest.approx(1.5)

@@ -4,32 +4,52 @@ Reads joint states (or a recorded end-effector pose), the gripper, the taxels an
 of the camera frames (from their CDR headers; no image is decoded), then lays the control grid
 ``t_k = t_0 + k / fps`` over the span where every required stream has data, and computes at every
 tick: the end-effector pose (FK of the interpolated joints, or the interpolated recorded pose),
-the gripper closure, whether any taxel is in contact, and which frame of each camera is nearest.
-Acceptance (:mod:`vt_dataset.acceptance`) is decided here, so ``accept`` and ``stats`` never
+the arm joints, the gripper closure, whether any taxel is in contact (and, for the Proprio
+baseline, the contact wrench), and which frame of each camera is nearest. Taxels are read from
+the source ``vt-overlay replay`` would draw with (:func:`vt_dataset.overlay_replay.taxel_source`:
+the normalized topic, or the raw one through vt_overlay's Normalizer with ``--scale`` and
+``--baseline-samples``), so contact statistics and overlays see the same readings. Acceptance (:mod:`vt_dataset.acceptance`) is decided here, so ``accept`` and ``stats`` never
 touch an image and ``export`` knows every episode's length before writing it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import logging
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from vt_dataset.acceptance import Acceptance, AcceptanceCriteria, evaluate
 from vt_dataset.errors import DatasetError
-from vt_dataset.sources import StreamConfig, header_stamp_ns, msg_stamp_ns, normalized_readings
+from vt_dataset.overlay_replay import TaxelSource
+from vt_dataset.sources import StreamConfig, header_stamp_ns, msg_stamp_ns
 from vt_dataset.taskstats import EpisodeSummary
 from vt_dataset.trajectory import Trajectory, control_grid, interpolate_linear, interpolate_rotations
 from vt_msgs_py.bag import bag_info, open_bag
-from vt_msgs_py.convert import taxels_to_numpy
-from vt_msgs_py.errors import BagError, ConversionError
+from vt_msgs_py.convert import TaxelFrame, taxels_to_numpy
+from vt_msgs_py.errors import ConfigError, VtError
+from vt_policy_bridge.contact import contact_wrench
 
+_LOG = logging.getLogger('vt.dataset.episode')
 #: Forward kinematics: joint positions by URDF name (radians) -> base_M_ee (4x4, metres).
 PoseFunction = Callable[[Mapping[str, float]], np.ndarray]
 TASK_KEY = 'task'
 OPERATOR_KEY = 'operator'
+
+
+@dataclasses.dataclass(frozen=True)
+class WrenchSpec:
+    """The Proprio baseline's contact wrench, as the schema's ``contact:`` section defines it.
+
+    :param positions: (N, 3) taxel positions in the pad frame, metres (the schema's layout).
+    :param max_age_ns: the newest sample at or before a tick may be at most this old.
+    """
+
+    positions: np.ndarray
+    max_age_ns: int
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,6 +61,11 @@ class EpisodeScan:
     :param frames: per camera topic, (N,) ordinal (k-th message on that topic) of the frame
         nearest each tick.
     :param contact: (N,) any taxel in contact at the tick, or ``None`` without usable taxels.
+    :param joints: (N, J) arm joint positions at the ticks, radians, in ``arm_joints`` order
+        (``None`` when no arm joints were asked for).
+    :param wrench: (N, 12) contact wrench of the newest normalized taxel sample at or before each
+        tick (NaN where none is fresh), when asked for.
+    :param taxel_source: where the taxels were read from (the second pass draws from the same).
     """
 
     source: str
@@ -52,6 +77,9 @@ class EpisodeScan:
     frames: dict[str, np.ndarray]
     contact: np.ndarray | None
     acceptance: Acceptance
+    joints: np.ndarray | None = None
+    wrench: np.ndarray | None = None
+    taxel_source: TaxelSource | None = None
 
     @property
     def kept(self) -> slice:
@@ -95,6 +123,54 @@ def read_metadata(path: str | Path) -> tuple[str, str]:
     return info.custom_data.get(TASK_KEY, ''), info.custom_data.get(OPERATOR_KEY, '')
 
 
+class _Taxels:
+    """Normalized taxel samples of one recording: contact per sample and, when asked, the wrench."""
+
+    def __init__(self, source: TaxelSource, threshold: float, wrench: WrenchSpec | None) -> None:
+        self.topic = source.topic
+        self.normalizer = source.normalizer()
+        self.threshold = threshold
+        self.wrench_spec = wrench
+        self.stamps: list[int] = []
+        self.contact: list[bool] = []
+        self.wrenches: list[np.ndarray] = []
+
+    def add(self, frame: TaxelFrame) -> None:
+        """One sample as recorded; raw ones are normalized (baseline samples are consumed, as replay does)."""
+        normalized = self.normalizer(frame) if self.normalizer is not None else frame
+        if normalized is None or not normalized.normalized:
+            return
+        readings = np.asarray(normalized.readings)
+        self.stamps.append(normalized.stamp_ns)
+        self.contact.append(bool(np.max(np.linalg.norm(readings, axis=-1)) > self.threshold))
+        if self.wrench_spec is not None:
+            self.wrenches.append(contact_wrench(readings, self.wrench_spec.positions))
+
+    def contact_at(self, grid: np.ndarray, gap_ns: int) -> np.ndarray | None:
+        """Contact of the sample nearest each tick (False when it is more than ``gap_ns`` away)."""
+        if not self.stamps:
+            return None
+        t = np.asarray(self.stamps, dtype=np.int64)
+        order = np.argsort(t, kind='stable')
+        pick, dist = _nearest(t[order], grid)
+        return np.asarray(self.contact)[order][pick] & (dist <= gap_ns)
+
+    def wrench_at(self, grid: np.ndarray) -> np.ndarray | None:
+        """(N, 12): the wrench of the newest sample at or before each tick, NaN where none is fresh."""
+        if self.wrench_spec is None:
+            return None
+        out = np.full((grid.size, 12), np.nan)
+        if not self.stamps:
+            return out
+        t = np.asarray(self.stamps, dtype=np.int64)
+        order = np.argsort(t, kind='stable')
+        t, values = t[order], np.stack(self.wrenches)[order]
+        idx = np.searchsorted(t, grid, side='right') - 1
+        fresh = (idx >= 0) & (grid - t[np.maximum(idx, 0)] <= self.wrench_spec.max_age_ns)
+        out[fresh] = values[idx[fresh]]
+        return out
+
+
 def scan_episode(
     path: str | Path,
     streams: StreamConfig,
@@ -104,30 +180,45 @@ def scan_episode(
     arm_joints: Sequence[str] = (),
     criteria: AcceptanceCriteria | None = None,
     task: str | None = None,
+    wrench: WrenchSpec | None = None,
+    require_taxels: bool = True,
 ) -> EpisodeScan:
     """Run the first pass over one recording.
 
     :param pose: FK of the end effector; ``None`` when ``streams.ee_pose_topic`` is recorded.
     :param camera_topics: image topics every tick needs a frame of (export); empty for acceptance.
-    :param arm_joints: URDF joints the FK needs.
+    :param arm_joints: URDF joints the FK needs (and the ``joints`` of the scan, in this order).
     :param task: overrides the task recorded in the bag's custom data.
+    :param wrench: also compute the contact wrench at every tick (schemas with ``contact_wrench``).
+    :param require_taxels: a recording whose taxels cannot be normalized (raw only, no scale) fails;
+        off (acceptance, statistics), it is scanned without contact and a warning says why.
     :raises DatasetError: a required stream is missing, or has no sample near some tick.
     """
     source = str(path)
     try:
-        recorded_task, operator = read_metadata(path)
-    except BagError as exc:
+        info = bag_info(path)
+    except VtError as exc:
         raise DatasetError(str(exc)) from None
+    taxel_source = TaxelSource(None)
+    if streams.taxel_source is not None:
+        try:
+            taxel_source = streams.taxel_source(list(info.topics), source)
+        except ConfigError as exc:
+            if require_taxels or wrench is not None:
+                raise DatasetError(str(exc)) from None
+            _LOG.warning('%s: no contact statistics: %s', source, exc)
+    recorded_task, operator = info.custom_data.get(TASK_KEY, ''), info.custom_data.get(OPERATOR_KEY, '')
     task = task if task is not None else recorded_task
     if not task:
         raise DatasetError(f'{source}: no task in the metadata custom_data (record with --task, or pass --task)')
     joints: dict[str, _Series] = {}
     poses: list[tuple[int, np.ndarray]] = []
     images: dict[str, list[int]] = {t: [] for t in camera_topics}
-    taxel_stamps: list[int] = []
-    taxel_contact: list[bool] = []
+    taxels = _Taxels(taxel_source, streams.contact_threshold, wrench)
     renames = streams.joint_names
-    topics = {streams.joint_state_topic, streams.taxel_topic, *camera_topics}
+    topics = {streams.joint_state_topic, *camera_topics}
+    if taxels.topic is not None:
+        topics.add(taxels.topic)
     if streams.ee_pose_topic:
         topics.add(streams.ee_pose_topic)
     try:
@@ -140,61 +231,52 @@ def scan_episode(
                 for name, value in zip(js.name, np.asarray(js.position, dtype=np.float64), strict=False):
                     if np.isfinite(value):
                         joints.setdefault(renames.get(name, name), _Series()).add(stamp, float(value))
-            elif msg.topic == streams.taxel_topic:
-                frame = taxels_to_numpy(msg.decode())
-                readings = normalized_readings(frame, streams)
-                if readings is not None:
-                    taxel_stamps.append(frame.stamp_ns)
-                    taxel_contact.append(bool(np.max(np.linalg.norm(readings, axis=-1)) > streams.contact_threshold))
+            elif msg.topic == taxels.topic:
+                taxels.add(taxels_to_numpy(msg.decode()))
             elif msg.topic == streams.ee_pose_topic:
-                ps = msg.decode()
-                m = np.eye(4)
-                q = ps.pose.orientation
-                m[:3, :3] = _quat_matrix(q.x, q.y, q.z, q.w)
-                m[:3, 3] = (ps.pose.position.x, ps.pose.position.y, ps.pose.position.z)
-                poses.append((msg_stamp_ns(ps, msg.log_time_ns), m))
-    except (BagError, ConversionError) as exc:
+                poses.append(_pose_sample(msg.decode(), msg.log_time_ns))
+    except VtError as exc:
         raise DatasetError(f'{source}: {exc}') from None
     gripper = joints.get(streams.gripper.joint)
     if gripper is None:
         raise DatasetError(f'{source}: gripper joint {streams.gripper.joint!r} never on {streams.joint_state_topic}')
-    spans = [gripper.arrays()[0]]
+    spans = [('gripper', gripper.arrays()[0])]
     if streams.ee_pose_topic:
         if not poses:
             raise DatasetError(f'{source}: no end-effector pose on {streams.ee_pose_topic}')
         poses.sort(key=lambda p: p[0])
-        spans.append(np.array([p[0] for p in poses], dtype=np.int64))
-    else:
-        missing = [j for j in arm_joints if j not in joints]
-        if missing:
-            raise DatasetError(f'{source}: joint(s) {", ".join(missing)} never on {streams.joint_state_topic}')
-        spans += [joints[j].arrays()[0] for j in arm_joints]
+        spans.append((streams.ee_pose_topic, np.array([p[0] for p in poses], dtype=np.int64)))
+    missing = [j for j in arm_joints if j not in joints]
+    if missing:
+        raise DatasetError(f'{source}: joint(s) {", ".join(missing)} never on {streams.joint_state_topic}')
+    spans += [(j, joints[j].arrays()[0]) for j in arm_joints]
     for topic, stamps in images.items():
         if not stamps:
             raise DatasetError(f'{source}: no frames on camera topic {topic}')
-        spans.append(np.sort(np.asarray(stamps, dtype=np.int64)))
-    start = max(int(s[0]) for s in spans)
-    end = min(int(s[-1]) for s in spans)
+        spans.append((topic, np.sort(np.asarray(stamps, dtype=np.int64))))
+    start = max(int(s[0]) for _, s in spans)
+    end = min(int(s[-1]) for _, s in spans)
     grid = control_grid(start, end, fps)
     if grid.size < 2:
         raise DatasetError(f'{source}: the streams overlap for {(end - start) / 1e9:.2f} s, less than one step')
     gap = int(streams.max_gap_s * 1e9)
-    for name, stamps in [('gripper', spans[0])] + [(f'span {i}', s) for i, s in enumerate(spans[1:], 1)]:
+    for name, stamps in spans:
         _, dist = _nearest(stamps, grid)
         if dist.max() > gap:
             k = int(np.argmax(dist))
-            raise DatasetError(f'{source}: {name} stream has no sample within {streams.max_gap_s * 1e3:.0f} ms '
+            raise DatasetError(f'{source}: {name} has no sample within {streams.max_gap_s * 1e3:.0f} ms '
                                f'of tick {k} ({(grid[k] - start) / 1e9:.2f} s)')
     g_stamps, g_values = gripper.arrays()
     closure = streams.gripper.closure(interpolate_linear(g_stamps, g_values, grid))
+    at = {j: interpolate_linear(*joints[j].arrays(), grid) for j in arm_joints}
     if streams.ee_pose_topic:
         p_stamps = np.array([p[0] for p in poses], dtype=np.int64)
         mats = np.stack([p[1] for p in poses])
         positions = interpolate_linear(p_stamps, mats[:, :3, 3], grid)
         rotations = interpolate_rotations(p_stamps, mats[:, :3, :3], grid)
     else:
-        assert pose is not None
-        at = {j: interpolate_linear(*joints[j].arrays(), grid) for j in arm_joints}
+        if pose is None:
+            raise DatasetError(f'{source}: no forward kinematics and no --ee-pose-topic')
         mats = np.stack([pose({j: float(v[k]) for j, v in at.items()}) for k in range(grid.size)])
         positions, rotations = mats[:, :3, 3], mats[:, :3, :3]
     trajectory = Trajectory(grid, positions, rotations, closure)
@@ -204,14 +286,28 @@ def scan_episode(
         order = np.argsort(arr, kind='stable')
         pick, _ = _nearest(arr[order], grid)
         frames[topic] = order[pick]
-    contact = None
-    if taxel_stamps:
-        t = np.asarray(taxel_stamps, dtype=np.int64)
-        order = np.argsort(t, kind='stable')
-        pick, dist = _nearest(t[order], grid)
-        contact = np.asarray(taxel_contact)[order][pick] & (dist <= gap)
     acceptance = evaluate(trajectory, streams.gripper, criteria)
-    return EpisodeScan(source, task, operator, fps, grid, trajectory, frames, contact, acceptance)
+    wrenches = taxels.wrench_at(grid)
+    if wrenches is not None:
+        kept = slice(acceptance.leading_idle, acceptance.leading_idle + acceptance.steps)
+        stale = np.flatnonzero(np.isnan(wrenches[kept]).any(axis=1))
+        if stale.size:
+            k = int(stale[0]) + acceptance.leading_idle
+            raise DatasetError(f'{source}: contact_wrench: no normalized sample on {taxels.topic or "a taxel topic"} '
+                               f'within {wrench.max_age_ns / 1e6:.0f} ms before tick {k} '  # type: ignore[union-attr]
+                               f'({(grid[k] - start) / 1e9:.2f} s)')
+    joint_matrix = np.stack([at[j] for j in arm_joints], axis=1) if arm_joints else None
+    return EpisodeScan(source, task, operator, fps, grid, trajectory, frames, taxels.contact_at(grid, gap),
+                       acceptance, joint_matrix, wrenches, taxel_source)
+
+
+def _pose_sample(ps: Any, log_time_ns: int) -> tuple[int, np.ndarray]:
+    """(stamp, base_M_ee) of a PoseStamped."""
+    m = np.eye(4)
+    q = ps.pose.orientation
+    m[:3, :3] = _quat_matrix(q.x, q.y, q.z, q.w)
+    m[:3, 3] = (ps.pose.position.x, ps.pose.position.y, ps.pose.position.z)
+    return msg_stamp_ns(ps, log_time_ns), m
 
 
 def _quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:

@@ -3,20 +3,23 @@
 Three phases, so that episode indices are contiguous and known before anything is written:
 
 1. *scan* every recording (:func:`~vt_dataset.episode.scan_episode`, in parallel): trajectory,
-   acceptance, length, frame choice;
+   joints, contact (and wrench), acceptance, length, frame choice, taxel source;
 2. number the accepted episodes in input order and the tasks in first-seen order, then *write*
    each episode (in parallel, one recording per worker): decode each chosen frame once, draw
-   every variant, letterbox, and stream into every variant's episode writer;
+   every variant through vt_overlay's replay path (:mod:`vt_dataset.overlay_replay`), preprocess
+   as the bridge does, and stream into every variant's episode writer;
 3. write each dataset's metadata (``meta/*.jsonl``, ``info.json``) in the main process.
 
 Workers rebuild the rig, schema, URDF model and overlay engine from the (picklable) options;
-a fresh overlay engine per episode keeps one recording's joint and taxel history out of the next.
+a fresh overlay engine (and taxel normalizer, whose baseline is per recording) per episode keeps
+one recording's joint and taxel history out of the next.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import logging
 import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -33,16 +36,17 @@ from vt_dataset.gripper import GripperConfig
 from vt_dataset.lerobot.video import VideoOptions
 from vt_dataset.lerobot.writer import EpisodeResult, EpisodeWriter, prepare_root, write_meta
 from vt_dataset.npz_writer import NpzEpisodeWriter, write_npz_index
+from vt_dataset.overlay_replay import ReplayFrames, TaxelSource, taxel_source
 from vt_dataset.plan import ExportPlan, episode_vectors, make_plan
 from vt_dataset.sources import StreamConfig
 from vt_msgs_py.errors import VtError
 from vt_overlay.kinematics import RobotModel
-from vt_overlay.overlay_engine import OverlayEngine, OverlaySettings
 from vt_overlay.rig import VARIANTS, Rig, load_rig
 from vt_policy_bridge.kinematics import DEFAULT_ARM_JOINTS, EeKinematics
 from vt_policy_bridge.schemas import load_schema
 
 FORMATS = ('lerobot', 'npz')
+_LOG = logging.getLogger('vt.dataset.export')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,7 +56,10 @@ class ExportOptions:
     :param rig: rig file (cameras, pads, URDF, joint-state and taxel topics).
     :param schema: observation schema preset or file (vt_policy_bridge).
     :param variants: overlay variants, one dataset each (``none`` = plain images).
-    :param scale: per-channel scale file for raw taxels (default: the rig's ``scale_file``).
+    :param scale: per-channel scale file: normalize the raw taxels with it even when the normalized
+        topic was recorded (as ``vt-overlay replay --scale``); default: the normalized topic, else
+        the raw one with the rig's ``scale_file``.
+    :param baseline_samples: subtract the mean of the first K raw samples first (``--baseline-samples``).
     :param fps: control rate override, Hz (default: the schema's ``control_rate_hz``).
     :param taxel_topic: TaxelArray topic override (default: the rig's ``sensor.taxel_topic``).
     :param ee_frame: the URDF frame whose pose is the end effector (the bridge's ``ee_frame``).
@@ -65,6 +72,7 @@ class ExportOptions:
     variants: tuple[str, ...] = ('avg_arrow',)
     fmt: str = 'lerobot'
     scale: str | None = None
+    baseline_samples: int = 0
     fps: float | None = None
     taxel_topic: str | None = None
     urdf: str | None = None
@@ -85,6 +93,10 @@ class ExportOptions:
         unknown = [v for v in self.variants if v not in VARIANTS]
         if unknown or not self.variants:
             raise DatasetError(f'variant(s) {unknown or "(none given)"} not in {", ".join(VARIANTS)}')
+        if len(set(self.variants)) != len(self.variants):
+            raise DatasetError(f'variants {list(self.variants)} repeat one')
+        if self.baseline_samples < 0:
+            raise DatasetError(f'baseline samples must be >= 0, got {self.baseline_samples}')
 
 
 @dataclasses.dataclass
@@ -96,12 +108,6 @@ class _Context:
     robot: RobotModel | None
 
 
-def _urdf_path(rig: Rig, options: ExportOptions) -> Path | None:
-    if options.urdf:
-        return Path(options.urdf)
-    return rig.robot.urdf
-
-
 @functools.cache
 def context(options: ExportOptions) -> _Context:
     """Rig, schema, plan, streams and kinematics for ``options`` (built once per process)."""
@@ -109,41 +115,46 @@ def context(options: ExportOptions) -> _Context:
     schema = load_schema(options.schema)
     if options.fps is not None:
         schema = dataclasses.replace(schema, control_rate_hz=float(options.fps))
-    plan = make_plan(schema, rig)
-    scale_file = options.scale or (str(rig.sensor.scale_file) if rig.sensor.scale_file else None)
-    pads = tuple(p.name for p in rig.sensor.pads)
-    scale = None
-    if scale_file:
-        from vt_sensor_driver.scale_file import load_scale
-
-        pads_list, scale = load_scale(scale_file, pads, rig.sensor.taxels_per_pad)
-        pads = tuple(pads_list)
+    plan = make_plan(schema, rig, options.arm_joints)
+    rule = functools.partial(_taxel_rule, rig, options.scale, options.baseline_samples, options.taxel_topic)
     streams = StreamConfig(
         joint_state_topic=rig.robot.joint_state_topic, joint_names=dict(rig.robot.joint_names),
-        taxel_topic=options.taxel_topic or rig.sensor.taxel_topic, scale=scale, pads=pads,
-        ee_pose_topic=options.ee_pose_topic, gripper=options.gripper, contact_threshold=options.contact_threshold,
+        taxel_source=rule, ee_pose_topic=options.ee_pose_topic, gripper=options.gripper,
+        contact_threshold=options.contact_threshold,
     )
-    urdf = _urdf_path(rig, options)
     kinematics = robot = None
+    urdf = Path(options.urdf) if options.urdf else rig.robot.urdf
     if urdf is not None:
-        text = Path(urdf).read_text()
-        kinematics = EeKinematics(text, Path(urdf).name, rig.robot.base_frame, options.ee_frame, options.arm_joints)
-        robot = kinematics.robot
+        text = urdf.read_text()
+        kinematics = EeKinematics(text, urdf.name, rig.robot.base_frame, options.ee_frame, options.arm_joints)
+        robot = kinematics.robot  # the same Pinocchio model replay builds from the file
     elif options.ee_pose_topic is None:
         raise DatasetError(f'{options.rig}: the rig has no URDF file (robot_description); pass --urdf')
     return _Context(rig, plan, streams, kinematics, robot)
 
 
+def _taxel_rule(rig: Rig, scale: str | None, baseline: int, topic: str | None, topics: Sequence[str],
+                source: str) -> TaxelSource:
+    return taxel_source(rig, topics, source, scale, baseline, topic)
+
+
 def scan_one(options: ExportOptions, path: str, camera_topics: bool = True) -> EpisodeScan | str:
-    """First pass over one recording; a failure comes back as its message (one bad bag never stops the rest)."""
+    """First pass over one recording; a failure comes back as its message (one bad bag never stops the rest).
+
+    :param camera_topics: also choose camera frames and compute what the schema's state needs
+        (export); off for ``accept`` and ``stats``, which need only the trajectory and contact.
+    """
     try:
         ctx = context(options)
-        topics = [s.topic for s in ctx.plan.slots] if camera_topics else []
+        plan = ctx.plan
         pose = ctx.kinematics.pose if ctx.kinematics is not None else None
-        return scan_episode(path, ctx.streams, pose, ctx.plan.fps, topics, options.arm_joints if pose else (),
-                            options.criteria, options.task)
+        joints = options.arm_joints if pose is not None or (camera_topics and plan.needs_joints) else ()
+        return scan_episode(path, ctx.streams, pose, plan.fps, plan.camera_topics if camera_topics else [],
+                            joints, options.criteria, options.task, plan.wrench if camera_topics else None,
+                            require_taxels=camera_topics)
     except (VtError, OSError) as exc:
-        return f'{path}: {exc}'
+        text = str(exc)
+        return text if text.startswith(f'{path}:') else f'{path}: {text}'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -175,12 +186,14 @@ def write_one(options: ExportOptions, output: str, job: WriteJob) -> tuple[int, 
             else:
                 sink = NpzEpisodeWriter(root, layout, job.episode_index, scan.task, length)
             sinks[variant] = [sink]
-        state, actions = episode_vectors(scan, ctx.plan, ctx.streams)
-        vectors = {ctx.plan.state_feature.key: state, ctx.plan.action_feature.key: actions}
-        engine = None
-        if ctx.robot is not None and any(v != 'none' for v in options.variants):
-            engine = OverlayEngine(ctx.rig, ctx.robot, OverlaySettings.from_rig(ctx.rig))
-        report = render_episode(scan, ctx.plan, ctx.rig, engine, ctx.streams, options.variants, sinks, vectors)
+        vectors = episode_vectors(scan, ctx.plan, ctx.streams)
+        replay = None
+        overlays = any(s.overlay for s in ctx.plan.slots) and any(v != 'none' for v in options.variants)
+        if overlays or ctx.plan.tac_view:
+            if ctx.robot is None:
+                raise DatasetError(f'{options.rig}: overlays and the Tac-View need a URDF (--urdf)')
+            replay = ReplayFrames(ctx.rig, ctx.robot, scan.taxel_source or TaxelSource(None), tac_view=ctx.plan.tac_view)
+        report = render_episode(scan, ctx.plan, ctx.rig, replay, options.variants, sinks, vectors)
         return job.episode_index, {v: s[0].close() for v, s in sinks.items()}, report
     except (VtError, OSError) as exc:
         for group in sinks.values():
@@ -234,12 +247,24 @@ def export(paths: Iterable[str | Path], options: ExportOptions, output: str | Pa
     paths = [str(p) for p in paths]
     jobs = jobs or os.cpu_count() or 1
     ctx = context(options)
-    roots = {v: prepare_root(variant_root(output, v), overwrite) for v in options.variants}
+    drawn = [v for v in options.variants if v != 'none']
+    if drawn and not any(s.overlay for s in ctx.plan.slots):
+        _LOG.warning('schema %s reads no overlay topic (its image slots are raw cameras%s): the %s dataset(s) '
+                     'get undrawn images', ctx.plan.schema.name, ' or the Tac-View' if ctx.plan.tac_view else '',
+                     ', '.join(drawn))
+    for variant in options.variants:  # refuse a non-empty output before any work
+        root = variant_root(output, variant)
+        if not overwrite and root.is_dir() and any(root.iterdir()):
+            raise DatasetError(f'{root}: exists and is not empty (use --overwrite to replace it)')
     scans = list(_map(functools.partial(scan_one, options), paths, jobs, 'scan', progress))
     failed = [s for s in scans if isinstance(s, str)]
     good = [s for s in scans if not isinstance(s, str)]
     rejected = [(s.source, s.acceptance.reasons) for s in good if not s.acceptance.accepted]
     chosen = [s for s in good if (s.acceptance.accepted or options.include_rejected) and s.acceptance.steps > 0]
+    if not chosen:
+        why = failed + [f'{source}: rejected: {"; ".join(reasons)}' for source, reasons in rejected]
+        raise DatasetError('nothing to export: ' + ('; '.join(why) if why else 'no recording given'))
+    roots = {v: prepare_root(variant_root(output, v), overwrite) for v in options.variants}
     tasks = list(dict.fromkeys(s.task for s in chosen))
     work, start = [], 0
     for index, scan in enumerate(chosen):

@@ -3,7 +3,12 @@
 The xArm gripper's ``drive_joint`` runs from 0 (open) to 0.85 rad (closed); other grippers report
 millimetres of opening (decreasing as they close). :class:`GripperConfig` maps any of them to a
 closure fraction in [0, 1], and the binary state uses two thresholds so that sensor noise around
-the middle never counts as a grasp.
+one value never counts as a grasp. The recordings hold the *measured* position, not the operator's
+command, and a gripper closing on an object stalls at the object's width (a 5 cm cube in the xArm
+gripper's 85 mm stroke: closure roughly 0.4 if the opening is about linear in ``drive_joint``; the
+sample recording: 0.7; the MuJoCo rig's cube: 0.6), so the default thresholds sit low (closed
+above 0.3, open again below 0.15): a grasp of anything up to ~6 cm counts as a close event and as
++1 grasp actions while it is held.
 """
 
 from __future__ import annotations
@@ -29,8 +34,8 @@ class GripperConfig:
     joint: str = 'drive_joint'
     open_position: float = 0.0
     closed_position: float = 0.85
-    close_above: float = 0.6
-    open_below: float = 0.4
+    close_above: float = 0.3
+    open_below: float = 0.15
 
     def __post_init__(self) -> None:
         if self.open_position == self.closed_position:
@@ -48,12 +53,12 @@ class GripperConfig:
 
 
 def closed_states(closure: np.ndarray, config: GripperConfig) -> np.ndarray:
-    """Binary closed state per sample with hysteresis; the first sample decides at 0.5."""
+    """Binary closed state per sample with hysteresis; the first sample decides at the band's middle."""
     closure = np.asarray(closure, dtype=np.float64)
     out = np.zeros(closure.shape[0], dtype=bool)
     if closure.shape[0] == 0:
         return out
-    state = bool(closure[0] > 0.5)
+    state = bool(closure[0] > (config.close_above + config.open_below) / 2)
     for k, value in enumerate(closure):
         if state and value < config.open_below:
             state = False

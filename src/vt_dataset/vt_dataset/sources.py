@@ -1,22 +1,22 @@
 """Where an episode's streams are in a recording, and how to read their stamps cheaply.
 
-A :class:`StreamConfig` names the topics (from the rig file and the command line) and the
-interpretation of the gripper and the taxels; :func:`header_stamp_ns` reads a message's
-``header.stamp`` straight from its CDR bytes (every sensor message starts with a Header), so the
-first pass over a recording learns every camera frame's stamp without decoding a single image.
+A :class:`StreamConfig` names the topics (from the rig file and the command line), the
+interpretation of the gripper and the rule choosing a recording's taxel source;
+:func:`header_stamp_ns` reads a message's ``header.stamp`` straight from its CDR bytes (every
+sensor message starts with a Header), so the first pass over a recording learns every camera
+frame's stamp without decoding a single image.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import struct
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-import numpy as np
-
 from vt_dataset.gripper import GripperConfig
-from vt_msgs_py.convert import TaxelFrame, stamp_to_ns
+from vt_dataset.overlay_replay import TaxelSource
+from vt_msgs_py.convert import stamp_to_ns
 
 #: Types whose first field is ``std_msgs/Header``.
 HEADER_TYPES = frozenset({
@@ -32,9 +32,9 @@ class StreamConfig:
 
     :param joint_state_topic: sensor_msgs/JointState topic (arm and gripper, merged by name).
     :param joint_names: JointState name -> URDF joint name renames (the rig's ``joint_names``).
-    :param taxel_topic: TaxelArray topic; raw (normalized=false) frames need ``scale``.
-    :param scale: (P, N, 3) per-channel scale, microtesla, for raw taxels; ``None`` if normalized.
-    :param pads: pad names in ``scale`` order.
+    :param taxel_source: ``(topics of a recording, its name) -> TaxelSource``: which taxel topic
+        is read and how it is normalized (:func:`vt_dataset.overlay_replay.taxel_source` bound to
+        the rig, ``--scale`` and ``--baseline-samples``); ``None``: taxels are not read.
     :param ee_pose_topic: geometry_msgs/PoseStamped of the end effector in the base frame, used
         instead of forward kinematics when set.
     :param contact_threshold: a normalized taxel reading of norm above this is contact.
@@ -43,9 +43,7 @@ class StreamConfig:
 
     joint_state_topic: str = '/joint_states'
     joint_names: Mapping[str, str] = dataclasses.field(default_factory=dict)
-    taxel_topic: str = '/vt/taxels/raw'
-    scale: np.ndarray | None = None
-    pads: tuple[str, ...] = ()
+    taxel_source: Callable[[Sequence[str], str], TaxelSource] | None = None
     ee_pose_topic: str | None = None
     gripper: GripperConfig = dataclasses.field(default_factory=GripperConfig)
     contact_threshold: float = 0.05
@@ -72,35 +70,3 @@ def msg_stamp_ns(msg: Any, fallback_ns: int) -> int:
         return fallback_ns
     stamp = stamp_to_ns(header.stamp)
     return stamp if stamp > 0 else fallback_ns
-
-
-def normalized_readings(frame: TaxelFrame, config: StreamConfig) -> np.ndarray | None:
-    """(P, N, 3) readings in [-1, 1]: as recorded when normalized, else raw / scale, clipped.
-
-    :return: ``None`` for a raw frame without a scale (nothing meaningful to threshold).
-    """
-    if frame.normalized:
-        return np.asarray(frame.readings)
-    if config.scale is None:
-        return None
-    readings = np.asarray(frame.readings)
-    if config.pads and tuple(frame.pads) != tuple(config.pads):
-        if not set(config.pads) <= set(frame.pads):
-            return None
-        readings = readings[[list(frame.pads).index(p) for p in config.pads]]
-    scale = config.scale
-    if scale.shape != readings.shape:
-        return None
-    return np.clip(readings / scale, -1.0, 1.0)
-
-
-def normalized_frame(frame: TaxelFrame, config: StreamConfig) -> TaxelFrame | None:
-    """The frame with normalized readings (for the overlay), or ``None`` when it cannot be."""
-    if frame.normalized:
-        return frame
-    readings = normalized_readings(frame, config)
-    if readings is None:
-        return None
-    pads = tuple(config.pads) if config.pads else tuple(frame.pads)
-    frame_ids = tuple(frame.frame_ids[list(frame.pads).index(p)] for p in pads) if frame.frame_ids else ()
-    return dataclasses.replace(frame, pads=pads, readings=readings, normalized=True, frame_ids=frame_ids)

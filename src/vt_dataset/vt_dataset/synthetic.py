@@ -65,7 +65,12 @@ WRIST = CameraIntrinsics(96, 64, np.array([[70.0, 0, 48], [0, 70.0, 32], [0, 0, 
 
 
 def write_rig(folder: str | Path, raw_taxels: bool = True) -> Path:
-    """Write ``robot.urdf``, ``scale.yaml`` and ``rig.yaml`` for the synthetic robot; returns the rig path."""
+    """Write ``robot.urdf``, ``scale.yaml`` and ``rig.yaml`` for the synthetic robot; returns the rig path.
+
+    The rig names the normalized ``/vt/taxels`` (as every rig does); with ``raw_taxels`` it also
+    points at ``scale.yaml``, so raw-only recordings (what ``vt-dataset record`` keeps) are
+    normalized post hoc exactly as ``vt-overlay replay`` normalizes them.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / 'robot.urdf').write_text(URDF)
@@ -74,7 +79,7 @@ def write_rig(folder: str | Path, raw_taxels: bool = True) -> Path:
     rig = {
         'robot': {'urdf': 'robot.urdf', 'base_frame': 'link_base', 'joint_state_topic': '/joint_states'},
         'sensor': {
-            'taxel_topic': '/vt/taxels/raw' if raw_taxels else '/vt/taxels',
+            'taxel_topic': '/vt/taxels',
             **({'scale_file': 'scale.yaml'} if raw_taxels else {}),
             'layout': {'rows': 3, 'cols': 3, 'pitch': 0.004},
             'pads': [

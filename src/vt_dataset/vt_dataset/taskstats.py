@@ -64,6 +64,8 @@ class TaskStats:
     steps_max: int
     seconds_mean: float
     seconds_std: float
+    seconds_min: float
+    seconds_max: float
     grasps_median: float
     trajectory_length: float
     contact_percent: float
@@ -91,6 +93,8 @@ def _row(task: str, accepted: Sequence[EpisodeSummary], rejected: int) -> TaskSt
         steps_max=0 if empty else int(steps.max()),
         seconds_mean=math.nan if empty else float(seconds.mean()),
         seconds_std=_std(seconds),
+        seconds_min=math.nan if empty else float(seconds.min()),
+        seconds_max=math.nan if empty else float(seconds.max()),
         grasps_median=math.nan if empty else float(np.median(grasps)),
         trajectory_length=math.nan if empty else float(steps.mean()),
         contact_percent=_nanmean(fractions) * 100.0,
@@ -121,7 +125,7 @@ def task_stats(episodes: Iterable[EpisodeSummary], all_row: bool = True) -> list
 
 STATS_HEADER = (
     'task', 'n', 'rejected', 'steps_mean', 'steps_std', 'steps_min', 'steps_max',
-    'seconds_mean', 'seconds_std', 'grasps_median', 'trajectory_length', 'contact_percent', 'contact_onsets',
+    'seconds_mean', 'seconds_std', 'seconds_min', 'seconds_max', 'grasps_median', 'trajectory_length', 'contact_percent', 'contact_onsets',
 )
 
 

@@ -29,8 +29,20 @@ def add_recording_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--gripper-joint', default='drive_joint', help='JointState name of the gripper joint')
     parser.add_argument('--gripper-open', type=float, default=0.0, help='gripper joint position when open')
     parser.add_argument('--gripper-closed', type=float, default=0.85, help='gripper joint position when closed')
-    parser.add_argument('--taxel-topic', default=None, help='TaxelArray topic (default: the rig\'s sensor.taxel_topic)')
-    parser.add_argument('--scale', default=None, help='per-channel scale file for raw taxels (default: the rig\'s)')
+    parser.add_argument('--close-above', type=float, default=0.3,
+                        help='closure fraction (0 open .. 1 closed) above which the gripper counts as closed (0.3: '
+                             'a gripper stalls on the object it grasps)')
+    parser.add_argument('--open-below', type=float, default=0.15,
+                        help='closure fraction below which a closed gripper counts as open again (0.15)')
+    parser.add_argument('--taxel-topic', default=None,
+                        help='normalized TaxelArray topic, its raw twin being TOPIC/raw (default: the rig\'s '
+                             'sensor.taxel_topic)')
+    parser.add_argument('--scale', default=None,
+                        help='per-channel scale file: normalize /vt/taxels/raw with it, as vt-overlay replay --scale '
+                             'does (default: the recorded normalized topic, else raw with the rig\'s scale_file)')
+    parser.add_argument('--baseline-samples', type=int, default=0, metavar='K',
+                        help='subtract the mean of the first K raw samples of each recording (raw recordings '
+                             'without a baseline), as vt-overlay replay --baseline-samples; default 0')
     parser.add_argument('--contact-threshold', type=float, default=0.05,
                         help='normalized reading norm above which a taxel is in contact (default 0.05)')
     parser.add_argument('--task', default=None, help='use this task for every recording instead of its metadata')
@@ -58,9 +70,11 @@ def options_from(args: argparse.Namespace, **extra: object) -> ExportOptions:
     return ExportOptions(
         rig=args.rig, schema=args.schema, fps=args.fps, urdf=args.urdf, ee_frame=args.ee_frame,
         arm_joints=tuple(j for j in args.arm_joints.split(',') if j), ee_pose_topic=args.ee_pose_topic,
-        gripper=GripperConfig(args.gripper_joint, args.gripper_open, args.gripper_closed),
+        gripper=GripperConfig(args.gripper_joint, args.gripper_open, args.gripper_closed, args.close_above,
+                              args.open_below),
         criteria=AcceptanceCriteria(args.min_grasps, args.min_steps, args.idle_mm / 1000.0,
                                     math.radians(args.idle_deg)),
-        taxel_topic=args.taxel_topic, scale=args.scale, contact_threshold=args.contact_threshold,
+        taxel_topic=args.taxel_topic, scale=args.scale, baseline_samples=args.baseline_samples,
+        contact_threshold=args.contact_threshold,
         task=args.task, **extra,  # type: ignore[arg-type]
     )

@@ -2,16 +2,22 @@
 
 For each variant, ``-o DIR/<variant>/`` gets every accepted episode (Appendix F.2; ``--include-rejected``
 keeps the others) after its leading idle frames: frames at the schema's control rate (timestamp =
-frame_index / fps), each camera frame drawn with the overlay at native resolution then letterboxed
-with openpi's resize_with_pad, the state as the schema composes it, actions from the end-effector
-poses of consecutive steps (world-frame Δxyz, Δaxis-angle with R_{t+1} = ΔR·R_t, grasp ±1), and the
-episode's task as its prompt. ``lerobot``: parquet + one MP4 per camera + meta/*.jsonl + info.json,
-the layout openpi's pinned LeRobot loads; ``npz``: one archive per episode.
+frame_index / fps); each camera frame drawn exactly as ``vt-overlay replay`` draws it (same
+``--scale`` / rig ``scale_file`` normalization and ``--baseline-samples``) at native resolution, then
+through the bridge's own preprocessing (openpi's resize_with_pad); the state as the schema composes
+it (``visible_touch_xarm``: EE pose and grasp; ``visible_touch_xarm_proprio``: + the 12-D contact
+wrench; ``droid``: joint and gripper positions); actions from consecutive steps (``ee_delta``:
+world-frame Δxyz, Δaxis-angle with R_{t+1} = ΔR·R_t, grasp ±1; ``joint_velocity``: normalized joint
+velocities and the gripper position); a ``/vt/tac_view`` slot gets the Tac-View image; the episode's
+task is its prompt. ``lerobot``: parquet + one MP4 per camera + meta/*.jsonl + info.json, the layout
+openpi's pinned LeRobot loads; ``npz``: one archive per episode (lossless images).
 
 Example::
 
     vt-dataset export demos/episode_* --rig config/rig/xarm7_d435.yaml --variant none,avg_arrow,multi_arrows \\
         --schema visible_touch_xarm --format lerobot --scale demos/scale.yaml -o datasets
+    vt-dataset export data/sample --rig config/rig/xarm7_d435.yaml --scale data/sample/scale.yaml \\
+        --schema droid --variant none --task "pick up the red cube" -o /tmp/droid
 """
 
 from __future__ import annotations
@@ -53,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
         _LOG.error('skipped %s', failure)
     for reason, count in summary.report.undrawn.most_common():
         _LOG.warning('%d frame(s) without overlay: %s', count, reason)
+    for reason, count in summary.report.failures.most_common(10):
+        _LOG.warning('%d message(s) the overlay could not use: %s', count, reason)
     for variant, root in summary.roots.items():
         _LOG.info('%s: %d episode(s), %d task(s) -> %s', variant, len(summary.episodes), len(summary.tasks), root)
     return 0 if not summary.failed else 1

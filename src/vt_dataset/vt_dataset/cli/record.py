@@ -1,71 +1,88 @@
 """Record demonstrations: run a graph and write each episode's raw streams to its own rosbag2 folder.
 
-Runs GRAPH in-process on the wall clock (vt_runtime) and records, per episode, the raw streams
-only (images, camera_info, joint states, raw taxels, gripper) to ``OUTPUT/episode_NNNN`` with the
-task and operator in the metadata's custom_data. Episodes start and stop with Enter (on a TTY) or
-the std_srvs/Trigger services ``/vt_dataset_recorder/start`` and ``/vt_dataset_recorder/stop``.
-Ctrl-C closes an open episode cleanly.
+Runs GRAPH (a vt_runtime graph file, loaded and spawned exactly as ``vt-graph run`` does) on its
+clock and records, per episode, the raw streams only (images, camera_info, joint states, raw
+taxels, gripper) to ``OUTPUT/episode_NNNN`` with the task and operator in the metadata's
+custom_data. Episodes start and stop with Enter (on a TTY) or the std_srvs/Trigger services
+``/vt_dataset_recorder/start`` and ``/vt_dataset_recorder/stop``; ``--start``, ``--duration`` and
+``--episodes`` script a session. Ctrl-C (or SIGTERM) closes an open episode cleanly. Prints one
+line per episode written: its folder and message count.
 
 Example::
 
-    vt-dataset record config/graphs/robot.yaml --task "pick up the cube" --operator alice -o demos/cube
+    vt-dataset record config/graph/sim_demo.yaml --task "lift the cube" --operator alice -o demos/lift --start
+    vt-dataset record config/graph/replay_sample.yaml --bag data/sample --task "pick up the cube" \\
+        -o /tmp/demos --start --duration 2
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
 import threading
-import time
+from pathlib import Path
 
-from vt_dataset.recorder import EpisodeRecorder
-from vt_runtime.executor import Executor
-from vt_runtime.graph import load_graph
+from vt_dataset.session import Session, SessionConfig
 
 _LOG = logging.getLogger('vt.dataset.record')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('graph', metavar='GRAPH', help='graph file (YAML: nodes, parameters, remappings)')
+    parser.add_argument('graph', metavar='GRAPH', type=Path,
+                        help='vt_runtime graph file (YAML: nodes, parameters, remappings; see vt-graph)')
     parser.add_argument('--task', required=True, help='the task, stored with every episode (its prompt later)')
     parser.add_argument('--operator', default='', help='who demonstrates (stored with every episode)')
-    parser.add_argument('-o', '--output', required=True, help='folder for episode_NNNN bags')
+    parser.add_argument('-o', '--output', required=True, type=Path, help='folder for episode_NNNN bags')
     parser.add_argument('--topics', default=None, help='comma-separated topics to record instead of every raw stream')
+    parser.add_argument('--bag', type=Path, default=None,
+                        help='play this recording into the graph (as vt-graph run --bag), e.g. to re-record a session')
+    parser.add_argument('--param', action='append', default=[], metavar='NODE.NAME:=VALUE',
+                        help='override one node parameter (YAML value, as vt-graph run --param); repeatable')
+    parser.add_argument('--realtime', action=argparse.BooleanOptionalAction, default=None,
+                        help='force the wall clock or the simulated (bag) clock; default: what the graph file says')
     parser.add_argument('--start', action='store_true', help='start the first episode at once')
-    parser.add_argument('--duration', type=float, default=None, help='stop everything after this many seconds')
-    parser.add_argument('--episodes', type=int, default=None, help='stop after this many episodes')
+    parser.add_argument('--duration', type=float, default=None,
+                        help='end the session after this many seconds of its clock (an open episode is closed)')
+    parser.add_argument('--episodes', type=int, default=None, help='end the session after this many episodes')
     parser.add_argument('--name', default='vt_dataset_recorder', help='node name of the start/stop services')
 
 
+def _bind_enter(session: Session) -> None:
+    """Enter on a TTY toggles an episode (read on a thread, handed to the executor thread)."""
+    stdin = sys.stdin
+    if stdin is None or not stdin.isatty():
+        return
+    recorder, ctx, executor = session.recorder, session.ctx, session.executor
+
+    def toggle() -> None:
+        _LOG.info('%s', recorder.toggle(ctx.now_ns())[1])
+
+    def keys() -> None:
+        for _line in stdin:
+            executor.call_soon_threadsafe(toggle)
+
+    threading.Thread(target=keys, name='vt-dataset-keys', daemon=True).start()
+    _LOG.info('Enter starts/stops an episode; Ctrl-C ends the session')
+
+
+def _terminate_as_interrupt(signum: int, frame: object) -> None:
+    """SIGTERM (a supervisor stopping the recorder) closes the open episode like Ctrl-C."""
+    raise KeyboardInterrupt(f'signal {signum}')
+
+
 def run(args: argparse.Namespace) -> int:
-    graph = load_graph(args.graph)
-    topics = [t for t in args.topics.split(',') if t] if args.topics else None
-    recorder = EpisodeRecorder(args.output, args.task, args.operator, topics)
-    executor = Executor(realtime=True)
-    for spec in graph.nodes:
-        executor.spawn(spec.load_class(), spec.name, spec.namespace, spec.resolved_parameters(), spec.remap_rules())
-    ctx = recorder.attach(executor, args.name)
-    if args.start:
-        recorder.start(ctx.now_ns())
-    if sys.stdin is not None and sys.stdin.isatty():
-        def keys() -> None:
-            for _line in sys.stdin:
-                executor.call_soon_threadsafe(lambda: _LOG.info('%s', recorder.toggle(ctx.now_ns())[1]))
-        threading.Thread(target=keys, name='vt-dataset-keys', daemon=True).start()
-        _LOG.info('Enter starts/stops an episode; Ctrl-C quits')
-    deadline = None if args.duration is None else time.monotonic() + args.duration
-    try:
-        while deadline is None or time.monotonic() < deadline:
-            executor.spin_once(0.1)
-            if args.episodes is not None and len(recorder.episodes) >= args.episodes:
-                break
-    except KeyboardInterrupt:
-        _LOG.info('interrupted')
-    finally:
-        if recorder.recording:
-            recorder.stop()
-        executor.shutdown()
-    for folder in recorder.episodes:
-        print(folder)  # noqa: T201 - command output: the episodes written
-    return 0
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    topics = tuple(t for t in args.topics.split(',') if t) if args.topics else None
+    config = SessionConfig(args.graph, args.output, args.task, args.operator, topics, args.bag, tuple(args.param),
+                           args.realtime, args.start, args.duration, args.episodes, args.name)
+    session = Session(config)
+    _bind_enter(session)
+    result = session.run()
+    for folder, count in zip(result.episodes, result.counts, strict=True):
+        sys.stdout.write(f'{folder}\t{count} messages\n')
+    for label, exc in result.callback_errors[:10]:
+        _LOG.error('callback %s failed: %s: %s', label, type(exc).__name__, exc)
+    return 1 if result.callback_errors else 0

@@ -51,6 +51,10 @@ def numeric_stats(values: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
+_LEVELS = np.arange(256, dtype=np.float64)
+_LEVELS_SQ = _LEVELS**2
+
+
 class ImageStats:
     """Accumulates LeRobot's per-channel image statistics over the sampled frames of one episode.
 
@@ -67,16 +71,26 @@ class ImageStats:
         self._pixels = 0
 
     def add(self, frame_index: int, rgb_hwc: np.ndarray) -> None:
-        """Offer frame ``frame_index`` (uint8 HWC); only sampled frames are counted."""
+        """Offer frame ``frame_index`` (uint8 HWC); only sampled frames are counted.
+
+        Sums come from a 256-bin histogram per channel (exact for uint8, and a few times faster
+        than float reductions over every pixel).
+        """
         if frame_index not in self.wanted:
             return
-        img = auto_downsample_height_width(np.transpose(rgb_hwc, (2, 0, 1)))
-        flat = img.reshape(3, -1).astype(np.float64)
-        self._min = np.minimum(self._min, flat.min(axis=1))
-        self._max = np.maximum(self._max, flat.max(axis=1))
-        self._sum += flat.sum(axis=1)
-        self._sumsq += np.einsum('ij,ij->i', flat, flat)
-        self._pixels += flat.shape[1]
+        img = np.asarray(rgb_hwc)
+        height, width = img.shape[:2]
+        if max(width, height) >= 300:  # auto_downsample_height_width, on HWC
+            factor = int(width / 150) if width > height else int(height / 150)
+            img = img[::factor, ::factor]
+        for c in range(3):
+            hist = np.bincount(np.ascontiguousarray(img[:, :, c]).ravel(), minlength=256).astype(np.float64)
+            present = np.flatnonzero(hist)
+            self._min[c] = min(self._min[c], float(present[0]))
+            self._max[c] = max(self._max[c], float(present[-1]))
+            self._sum[c] += float(hist @ _LEVELS)
+            self._sumsq[c] += float(hist @ _LEVELS_SQ)
+        self._pixels += img.shape[0] * img.shape[1]
         self.count += 1
 
     def result(self) -> dict[str, np.ndarray]:

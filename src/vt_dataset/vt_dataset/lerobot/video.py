@@ -99,20 +99,25 @@ class VideoProbe:
     pts_s: tuple[float, ...]
 
 
-def probe(path: str | Path) -> VideoProbe:
-    """Decode ``path`` once with ffmpeg: stream metadata and every frame's presentation time (s)."""
+def probe(path: str | Path, timestamps: bool = True) -> VideoProbe:
+    """Read ``path`` back with ffmpeg: stream metadata and, unless ``timestamps`` is off, every
+    frame's presentation time (s), which decodes the whole file (the validator needs it;
+    ``info.json`` needs only the metadata).
+    """
     path = Path(path)
     if not path.is_file():
         raise DatasetError(f'{path}: no such video')
     reader = imageio_ffmpeg.read_frames(str(path), pix_fmt='rgb24')
     meta = reader.__next__()
     reader.close()
-    cmd = [imageio_ffmpeg.get_ffmpeg_exe(), '-hide_banner', '-nostdin', '-i', str(path),
-           '-map', '0:v:0', '-vf', 'showinfo', '-f', 'null', '-']
-    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise DatasetError(f'{path}: ffmpeg cannot decode it: {done.stderr.strip()[-400:]}')
-    pts = tuple(float(m) for m in _PTS_RE.findall(done.stderr))
+    pts: tuple[float, ...] = ()
+    if timestamps:
+        cmd = [imageio_ffmpeg.get_ffmpeg_exe(), '-hide_banner', '-nostdin', '-i', str(path),
+               '-map', '0:v:0', '-vf', 'showinfo', '-f', 'null', '-']
+        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            raise DatasetError(f'{path}: ffmpeg cannot decode it: {done.stderr.strip()[-400:]}')
+        pts = tuple(float(m) for m in _PTS_RE.findall(done.stderr))
     codec = str(meta.get('codec', '')).split()[0] if meta.get('codec') else ''
     pix_fmt = str(meta.get('pix_fmt', '')).split('(')[0].strip()
     width, height = (int(v) for v in meta.get('size', (0, 0)))

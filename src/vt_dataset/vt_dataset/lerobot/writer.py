@@ -116,6 +116,11 @@ class EpisodeWriter:
         for spec in self.layout.vectors:
             values = columns[spec.key].astype(np.float32)
             flat = pa.array(values.reshape(-1), type=pa.float32())
+            if spec.size == 1:  # LeRobot stores a shape-(1,) feature as a scalar Value column
+                arrays.append(flat)
+                fields.append(pa.field(spec.key, pa.float32()))
+                hf[spec.key] = _hf_feature('float32', None)
+                continue
             arrays.append(pa.FixedSizeListArray.from_arrays(flat, spec.size))
             fields.append(pa.field(spec.key, pa.list_(pa.float32(), spec.size)))
             hf[spec.key] = _hf_feature('float32', spec.size)
@@ -171,7 +176,7 @@ def write_meta(root: str | Path, layout: DatasetLayout, episodes: Sequence[Episo
     infos = {}
     if episodes:
         for spec in layout.videos:
-            infos[spec.key] = video_info(probe(root / layout.video_path(0, spec.key)), layout.fps)
+            infos[spec.key] = video_info(probe(root / layout.video_path(0, spec.key), timestamps=False), layout.fps)
     info = layout.info(len(episodes), sum(e.length for e in episodes), len(tasks), infos)
     path = root / INFO_PATH
     path.parent.mkdir(parents=True, exist_ok=True)

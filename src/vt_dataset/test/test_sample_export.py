@@ -1,0 +1,105 @@
+"""The export of the committed sample recording (data/sample) with the paper's rig, read back.
+
+``data/sample`` carries raw and normalized taxels; with ``--scale data/sample/scale.yaml`` and a
+baseline the raw topic is normalized post hoc, as ``vt-overlay replay`` does. The LeRobot v2.1
+dataset is read back with pyarrow (parquet) and imageio (MP4) and checked against its meta files;
+the npz export (lossless) of the same options must hold, frame for frame, the bridge's
+preprocessing of what ``vt-overlay replay`` writes for the chosen camera frames.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from vt_dataset.export import ExportOptions, export, scan_one
+from vt_dataset.lerobot.validate import validate
+from vt_msgs_py.bag import open_bag
+from vt_overlay.replay import ReplayJob, replay_job
+from vt_overlay.rig import load_rig
+from vt_policy_bridge.images import preprocess
+
+ROOT = Path(__file__).resolve().parents[3]
+SAMPLE = ROOT / 'data' / 'sample'
+RIG = ROOT / 'config' / 'rig' / 'xarm7_d435.yaml'
+TASK = 'pick up the red cube'
+OPTIONS = ExportOptions(str(RIG), variants=('none', 'avg_arrow'), scale=str(SAMPLE / 'scale.yaml'),
+                        baseline_samples=5, task=TASK)
+
+
+def jsonl(path: Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+@pytest.fixture(scope='module')
+def datasets(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    out = tmp_path_factory.mktemp('sample_export')
+    export([SAMPLE], OPTIONS, out / 'lerobot', jobs=2, progress=False)
+    export([SAMPLE], dataclasses.replace(OPTIONS, fmt='npz'), out / 'npz', jobs=1, progress=False)
+    return out / 'lerobot', out / 'npz'
+
+
+def test_lerobot_layout_read_back(datasets):
+    root = datasets[0] / 'avg_arrow'
+    assert validate(root) == []
+    info = json.loads((root / 'meta/info.json').read_text())
+    episodes = jsonl(root / 'meta/episodes.jsonl')
+    assert jsonl(root / 'meta/tasks.jsonl') == [{'task_index': 0, 'task': TASK}]
+    assert len(episodes) == 1 and episodes[0]['tasks'] == [TASK]
+    n = episodes[0]['length']
+    assert 20 <= n <= 30                         # 3 s at 10 Hz, minus the leading idle steps
+    assert (info['codebase_version'], info['fps'], info['total_episodes'], info['total_frames'],
+            info['total_tasks'], info['total_videos']) == ('v2.1', 10, 1, n, 1, 2)
+    table = pq.read_table(root / 'data/chunk-000/episode_000000.parquet')
+    assert table.num_rows == n
+    assert set(table.column_names) == {'state', 'actions', 'timestamp', 'frame_index', 'episode_index', 'index',
+                                       'task_index'}
+    assert table.schema.field('state').type.list_size == 8 and table.schema.field('actions').type.list_size == 7
+    assert table.column('timestamp').to_numpy() == pytest.approx(np.arange(n) / 10, abs=1e-6)
+    assert table.column('index').to_pylist() == list(range(n)) and set(table.column('task_index').to_pylist()) == {0}
+    state = np.asarray(table.column('state').to_pylist())
+    actions = np.asarray(table.column('actions').to_pylist())
+    assert np.isfinite(state).all() and set(actions[:, 6].tolist()) == {-1.0, 1.0}   # the sample grasps once
+    assert state[0, :3] + np.cumsum(actions[:-1, :3], axis=0) == pytest.approx(state[1:, :3], abs=1e-5)
+    stats = jsonl(root / 'meta/episodes_stats.jsonl')[0]['stats']
+    assert stats['state']['mean'] == pytest.approx(state.mean(axis=0), abs=1e-5)
+    assert stats['actions']['max'] == pytest.approx(actions.max(axis=0), abs=1e-6)
+    assert stats['state']['count'] == [n] and stats['image']['count'] == [n]
+    assert np.asarray(stats['image']['mean']).shape == (3, 1, 1)
+    for key in ('image', 'wrist_image'):
+        feature = info['features'][key]
+        assert feature['shape'] == [224, 224, 3]
+        assert (feature['info']['video.codec'], feature['info']['video.pix_fmt']) == ('h264', 'yuv420p')
+        frames = iio.imread(root / f'videos/chunk-000/{key}/episode_000000.mp4')
+        assert frames.shape == (n, 224, 224, 3) and frames.dtype == np.uint8
+        mean = frames.reshape(n, -1, 3).mean(axis=1) / 255.0
+        assert mean.mean(axis=0) == pytest.approx(np.asarray(stats[key]['mean']).reshape(3), abs=0.02)
+
+
+def test_frames_are_the_replayed_overlays_as_the_bridge_sees_them(datasets, tmp_path: Path):
+    replayed = tmp_path / 'replay'
+    replay_job(ReplayJob(SAMPLE, {'avg_arrow': replayed}, RIG, SAMPLE / 'scale.yaml', 5))
+    scan = scan_one(OPTIONS, str(SAMPLE))
+    npz = np.load(datasets[1] / 'avg_arrow/episode_000000.npz')
+    plain = np.load(datasets[1] / 'none/episode_000000.npz')
+    rig = load_rig(RIG)
+    n = scan.acceptance.steps
+    for key, cam in (('image', rig.cameras[0]), ('wrist_image', rig.cameras[1])):
+        overlays = [m.decode() for m in open_bag(replayed, topics=[cam.overlay_topic])]
+        inputs = [m.decode() for m in open_bag(SAMPLE, topics=[cam.image_topic])]
+        chosen = scan.frames[cam.image_topic][scan.kept]
+        assert npz[key].shape == (n, 224, 224, 3)
+        for j, ordinal in enumerate(chosen):
+            np.testing.assert_array_equal(npz[key][j], preprocess(overlays[ordinal], 224, 224), err_msg=f'{key} {j}')
+            np.testing.assert_array_equal(plain[key][j], preprocess(inputs[ordinal], 224, 224))
+        assert any(not np.array_equal(a, b) for a, b in zip(npz[key], plain[key], strict=True))
+        # the MP4 of the same export decodes to the same frames, up to the H.264 loss
+        video = iio.imread(datasets[0] / f'avg_arrow/videos/chunk-000/{key}/episode_000000.mp4').astype(int)
+        assert np.abs(video - npz[key]).mean() < 3.0
+    assert str(npz['prompt']) == TASK

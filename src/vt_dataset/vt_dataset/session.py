@@ -1,0 +1,162 @@
+"""A recording session: a graph file run by vt_runtime, its raw streams recorded per episode.
+
+The graph is loaded, validated and spawned exactly as ``vt-graph run`` does it (vt_runtime's
+:func:`~vt_runtime.graph.load_graph`, :func:`~vt_runtime.graph.parse_param_overrides`, each node
+spec's ``load_class`` / ``resolved_parameters`` / ``remap_rules`` on a fresh
+:class:`~vt_runtime.executor.Executor`), optionally with a bag played into it by vt_runtime's
+:class:`~vt_runtime.player.Player`; episodes are written by vt_runtime's recorder through
+:class:`~vt_dataset.recorder.EpisodeRecorder`. The clock is the graph's (``realtime: true``, or
+``--realtime``): the wall clock on the robot, the bag's as fast as possible when replaying.
+
+``vt_runtime.cli.graph_run.run_graph`` builds its executor and recorder inside one call with no
+hook for another recorder, so its few lines of spawning and spinning are repeated here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from vt_dataset.recorder import EpisodeRecorder
+from vt_msgs_py.bag import bag_info
+from vt_msgs_py.errors import ConfigError
+from vt_runtime.executor import Executor
+from vt_runtime.graph import Graph, load_graph, parse_param_overrides
+from vt_runtime.player import Player
+
+_LOG = logging.getLogger('vt.dataset.session')
+_STEP_S = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class SessionConfig:
+    """What ``vt-dataset record`` was asked to do.
+
+    :param bag: a recording played into the graph (replaying a session, or tests).
+    :param params: ``NODE.PARAMETER:=VALUE`` overrides, as ``vt-graph run --param``.
+    :param realtime: force the clock; ``None``: what the graph file asks for.
+    :param start: open the first episode at once.
+    :param duration_s: end the session after this long on the session's clock, seconds.
+    :param episodes: end the session once this many episodes are closed.
+    :param name: node name of the start/stop services.
+    """
+
+    graph: Path
+    output: Path
+    task: str
+    operator: str = ''
+    topics: tuple[str, ...] | None = None
+    bag: Path | None = None
+    params: tuple[str, ...] = ()
+    realtime: bool | None = None
+    start: bool = False
+    duration_s: float | None = None
+    episodes: int | None = None
+    name: str = 'vt_dataset_recorder'
+
+
+@dataclasses.dataclass
+class SessionResult:
+    graph: Graph
+    realtime: bool
+    episodes: list[Path]
+    counts: list[int]
+    callback_errors: list[tuple[str, BaseException]]
+    interrupted: bool = False
+    #: the reason a node gave when it ended the session (``NodeContext.request_shutdown``)
+    ended_by: str | None = None
+
+
+class Session:
+    """Builds the graph and the recorder; :meth:`run` spins until the session ends.
+
+    :raises ConfigError: a bad graph, parameter override or argument (before anything runs).
+    """
+
+    def __init__(self, config: SessionConfig) -> None:
+        if config.duration_s is not None and not config.duration_s > 0:
+            raise ConfigError('--duration', '', f'{config.duration_s!r} s is not positive')
+        if config.episodes is not None and config.episodes < 1:
+            raise ConfigError('--episodes', '', f'{config.episodes!r} is not >= 1')
+        self.config = config
+        self.graph = load_graph(config.graph)
+        overrides = parse_param_overrides(list(config.params), self.graph)
+        self.realtime = self.graph.needs_realtime if config.realtime is None else config.realtime
+        info = bag_info(config.bag) if config.bag is not None else None
+        if info is None and config.duration_s is None and not self.realtime:
+            raise ConfigError('--duration', '', 'without --bag a graph on the simulated clock needs --duration '
+                              '(its timers would run forever)')
+        self.executor = Executor(realtime=self.realtime,
+                                 start_ns=info.start_ns if info is not None and not self.realtime else 0)
+        self.recorder = EpisodeRecorder(config.output, config.task, config.operator, config.topics,
+                                        {'graph': self.graph.path.name, 'recorded_by': 'vt-dataset record'})
+        self.ctx = self.recorder.attach(self.executor, config.name)
+        self.nodes: dict[str, Any] = {}
+        self.player: Player | None = None
+        try:
+            for index, spec in enumerate(self.graph.nodes):
+                _LOG.info('starting %s (%s/%s)', spec.fully_qualified_name, spec.package, spec.executable)
+                self.nodes[spec.fully_qualified_name] = self.executor.spawn(
+                    spec.load_class(), spec.name, spec.namespace, spec.resolved_parameters(overrides.get(index)),
+                    spec.remap_rules())
+            if config.bag is not None:
+                self.player = Player(self.executor, config.bag, recorder=self.recorder)  # type: ignore[arg-type]
+        except BaseException:
+            self.executor.shutdown()
+            raise
+
+    def request_stop(self, reason: str = 'stop requested') -> None:
+        """End the session at the next step (thread-safe), as a node's ``request_shutdown`` does."""
+        self.executor.request_shutdown(reason)
+
+    def _done(self, end_ns: int | None) -> bool:
+        config = self.config
+        if self.executor.shutdown_requested:  # a node (NodeContext.request_shutdown) or request_stop
+            return True
+        if config.episodes is not None and len(self.recorder.episodes) >= config.episodes:
+            return True
+        if end_ns is not None and self.executor.now_ns() >= end_ns:
+            return True
+        return end_ns is None and self.player is not None and self.player.done
+
+    def run(self, on_start: Callable[[Session], None] | None = None) -> SessionResult:
+        """Spin until ``--duration``, ``--episodes``, the bag's end, a node ending the run, or Ctrl-C; close all.
+
+        :param on_start: called once the graph is built, before the first spin (a test probe).
+        """
+        config, executor = self.config, self.executor
+        interrupted = False
+        try:
+            if self.player is not None:
+                self.player.start()
+            if config.start:
+                self.recorder.start(self.ctx.now_ns())
+            if on_start is not None:
+                on_start(self)
+            begin = executor.now_ns()
+            end_ns: int | None = None
+            if config.duration_s is not None:
+                end_ns = begin + int(config.duration_s * 1e9)
+            elif self.player is not None and not self.realtime:
+                end_ns = self.player.end_ns + int(_STEP_S * 1e9)
+            wall_start = time.monotonic()
+            while not self._done(end_ns):
+                step = _STEP_S if end_ns is None else max(min(_STEP_S, (end_ns - executor.now_ns()) / 1e9), 1e-9)
+                executor.spin_for(step)
+            _LOG.debug('session ran %.2f s of wall time', time.monotonic() - wall_start)
+        except KeyboardInterrupt:
+            interrupted = True
+            _LOG.info('interrupted: closing the open episode')
+        finally:
+            ended_by = executor.shutdown_reason if executor.shutdown_requested else None
+            if ended_by:
+                _LOG.info('the graph ended the session: %s', ended_by)
+            if self.recorder.recording:
+                self.recorder.stop()
+            executor.shutdown()
+        return SessionResult(self.graph, self.realtime, list(self.recorder.episodes), list(self.recorder.counts),
+                             list(executor.callback_errors), interrupted, ended_by)
