@@ -3,29 +3,40 @@ against a policy server with 300 ms latency, sync vs async, beside a naive block
 
 The bridge node runs in the in-process executor on the wall clock with the dry-run arm and two
 synthetic 640x480 cameras at 30 Hz; the policy is ``vt-policy serve-scripted --latency-ms 300``
-(in-process). Like ``bridge_node``'s ``main()``, the process freezes its long-lived objects out of
-the garbage collector first. The naive baseline is openpi's example loop: infer when the plan is empty
+in its own process (on the robot the server is another machine: in this process its websocket
+threads would compete with the control timer for the GIL). The process is prepared as ``bridge_node``'s ``main()`` prepares it
+(:func:`~vt_policy_bridge.bridge_node.prepare_process`: long-lived objects frozen out of the
+garbage collector, a 0.5 ms GIL switch interval). The naive baseline is openpi's example loop: infer when the plan is empty
 (blocking), execute one step, sleep the rest of the period.
 
-Run: .venv/bin/python benchmarks/bench_bridge_loop.py [--steps 200] [--latency-ms 300]
+A second table goes beyond half the chunk (``--beyond-ms``, 700 ms): async with one connection,
+with as many as :func:`~vt_policy_bridge.chunking.connections_needed` says to a server that
+computes connections in parallel (replicas), and with as many to a server that computes one
+request at a time, as openpi's does.
+
+Run: .venv/bin/python benchmarks/bench_bridge_loop.py [--steps 200] [--latency-ms 300] [--beyond-ms 700]
 """
 
 from __future__ import annotations
 
 import argparse
-import gc
+import contextlib
+import socket
+import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from vt_msgs_py.convert import numpy_to_image
 from vt_msgs_py.typestore import new_message
-from vt_policy_bridge.bridge_node import BridgeNode
+from vt_policy_bridge.bridge_node import BridgeNode, prepare_process
+from vt_policy_bridge.chunking import connections_needed, reply_steps
+from vt_policy_bridge.errors import PolicyConnectionError
 from vt_policy_bridge.openpi.client import ClientConfig, PolicyClient
-from vt_policy_bridge.openpi.scripted import scripted_server
 from vt_runtime.context import RELIABLE
 from vt_runtime.executor import Executor
 
@@ -47,15 +58,60 @@ class TimedBridge(BridgeNode):
         super()._on_control_tick()
 
 
-def run_bridge(mode: str, steps: int, latency_ms: float) -> dict[str, float]:
-    with tempfile.TemporaryDirectory() as tmp, scripted_server(latency_ms=latency_ms) as server:
+# a scripted server computing one request at a time across connections (openpi's behaviour); the
+# CLI's contract has no such flag, so the serial variant runs this instead
+SERIAL_SERVER = (
+    'import sys\n'
+    'from vt_policy_bridge.openpi.scripted import scripted_server\n'
+    'server = scripted_server(port=int(sys.argv[1]), latency_ms=float(sys.argv[2]), serial=True).start()\n'
+    'while server.wait(1.0):\n'
+    '    pass\n'
+)
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(('127.0.0.1', 0))
+        return int(sock.getsockname()[1])
+
+
+@contextlib.contextmanager
+def served(latency_ms: float, serial: bool = False) -> Iterator[int]:
+    """``vt-policy serve-scripted --port P --latency-ms L`` in a subprocess; yields P once it answers."""
+    port = _free_port()
+    command = ([sys.executable, '-c', SERIAL_SERVER, str(port), str(latency_ms)] if serial else
+               [sys.executable, '-m', 'vt_policy_bridge.cli', 'serve-scripted', '--port', str(port),
+                '--latency-ms', str(latency_ms)])
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        client = PolicyClient(ClientConfig(port=port, connect_timeout_s=1.0, backoff_initial_s=0.05,
+                                           backoff_max_s=0.2))
+        deadline = time.monotonic() + 30.0
+        while not client.connected:
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise RuntimeError(f'the scripted server did not come up: {" ".join(command)}')
+            try:
+                client.connect()
+            except PolicyConnectionError:
+                time.sleep(0.1)
+        client.close()
+        yield port
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+def run_bridge(mode: str, steps: int, latency_ms: float, connections: int = 1,
+               serial: bool = False) -> dict[str, float]:
+    with tempfile.TemporaryDirectory() as tmp, served(latency_ms, serial) as port:
         tasks = Path(tmp) / 'tasks.yaml'
         tasks.write_text(f'bench: {{title: Bench, step_budget: {steps}, action_scale: 0.1, stages: [pick], '
                          'prompt: bench}\n')
         with Executor(realtime=True) as ex:
             node = ex.spawn(TimedBridge, 'bridge_node', parameters={
-                'urdf_path': str(URDF), 'policy_port': server.port, 'execution_mode': mode, 'zero_service': '',
-                'record_dir': '', 'tasks_file': str(tasks), 'max_hold_s': 0.0, 'infer_timeout_s': 5.0})
+                'urdf_path': str(URDF), 'policy_port': port, 'execution_mode': mode, 'zero_service': '',
+                'record_dir': '', 'tasks_file': str(tasks), 'max_hold_s': 0.0, 'infer_timeout_s': 5.0,
+                'policy_connections': connections})
             cams = ex.create_context('cameras')
             topics = [slot.topic for slot in node.schema.images]
             pubs = [cams.create_publisher('sensor_msgs/msg/Image', t, RELIABLE) for t in topics]
@@ -90,8 +146,8 @@ def timing(ticks: np.ndarray) -> dict[str, float]:
 def run_naive(steps: int, latency_ms: float) -> dict[str, float]:
     """openpi's example loop: blocking infer when the plan is empty, then one step per period."""
     frame = np.zeros((224, 224, 3), np.uint8)
-    with scripted_server(latency_ms=latency_ms) as server:
-        client = PolicyClient(ClientConfig(port=server.port, infer_timeout_s=5.0))
+    with served(latency_ms) as port:
+        client = PolicyClient(ClientConfig(port=port, infer_timeout_s=5.0))
         client.connect()
         plan: list[np.ndarray] = []
         ticks = []
@@ -121,10 +177,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--steps', type=int, default=200, help='steps per episode (default 200)')
     parser.add_argument('--latency-ms', type=float, default=300.0, help='policy server latency (default 300)')
+    parser.add_argument('--beyond-ms', type=float, default=700.0,
+                        help='latency of the second table, beyond half the chunk (default 700; 0 skips it)')
     args = parser.parse_args()
-    # as bridge_node's main() does on the robot: long-lived objects out of the collector's way
-    gc.collect()
-    gc.freeze()
+    prepare_process()  # exactly what bridge_node's main() does: gc.freeze(), a 0.5 ms GIL switch interval
     rows = {'naive blocking loop': run_naive(args.steps, args.latency_ms),
             'bridge sync': run_bridge('sync', args.steps, args.latency_ms),
             'bridge async': run_bridge('async', args.steps, args.latency_ms)}
@@ -139,6 +195,28 @@ def main() -> None:
     say('target: tick jitter p99 <= 5 ms. late = tick start after its slot on the 10 Hz grid; missed = slots '
           'skipped; waited = ticks without an action because no chunk was ready (naive: periods lost to '
           'blocking inference)')
+    if args.beyond_ms > 0:
+        beyond(args.steps, args.beyond_ms)
+
+
+def beyond(steps: int, latency_ms: float) -> None:
+    """Async when the reply takes more than half the chunk: one connection, enough parallel ones, and
+    as many to a server computing one request at a time (openpi's)."""
+    needed = connections_needed(latency_ms / 1000.0, PERIOD_S, 10)
+    if needed is None:
+        say(f'\n{latency_ms:g} ms: a 10-step chunk would arrive spent; no number of connections helps')
+        return
+    rows = {'async, 1 connection': run_bridge('async', steps, latency_ms),
+            f'async, {needed} parallel': run_bridge('async', steps, latency_ms, connections=needed),
+            f'async, {needed} to serial': run_bridge('async', steps, latency_ms, connections=needed, serial=True)}
+    first = reply_steps(latency_ms / 1000.0, PERIOD_S)
+    say(f'\nbeyond half the chunk: server latency {latency_ms:g} ms, {steps}-step episode (the first chunk alone '
+        f'costs {first} waits)')
+    say(f'{"loop":24s} {"waited":>6s} {"p99 |dt-100ms|":>15s} {"wall s":>6s}')
+    for name, r in rows.items():
+        say(f'{name:24s} {r["waited"]:6d} {r["interval_err_p99_ms"]:12.2f} ms {r["wall_s"]:6.1f}')
+    say('parallel: the scripted server answers each connection on its own thread (replicas); serial: one '
+        'request at a time across connections, as openpi\'s server computes them')
 
 
 if __name__ == '__main__':

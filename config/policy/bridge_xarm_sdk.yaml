@@ -15,6 +15,9 @@ bridge_node:
     policy_host: 192.168.1.50          # the GPU machine running the openpi policy server
     policy_port: 8000
     execution_mode: async
+    # replies over half a chunk (500 ms) only stop costing waits with servers that compute in
+    # parallel, e.g. one per GPU: policy_connections: 2, policy_endpoints: ['192.168.1.51:8000']
+    # (never several connections to one openpi server: it computes one request at a time)
     record_dir: /data/vt_episodes
     zero_service: /vt/zero
     # the table-top box the TCP may reach, link_base frame, metres

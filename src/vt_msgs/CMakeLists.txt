@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TaxelArray.msg"
   "msg/BridgeStatus.msg"
   "msg/EpisodeInfo.msg"
+  "msg/PolicyChunk.msg"
   "msg/SafetyIntervention.msg"
   "msg/TrialResult.msg"
   "srv/StartEpisode.srv"

@@ -23,11 +23,26 @@ START_MM_AA = [400.0, 0.0, 300.0, math.pi, 0.0, 0.0]
 class RecordingXArmAPI:
     """Records every call as (name, args, kwargs); answers like the SDK (code, value) with is_radian=True."""
 
-    def __init__(self, ip: str) -> None:
+    def __init__(self, ip: str, report_type: str = 'rich') -> None:
         self.ip = ip
+        self.report_type = report_type
         self.connected = True
         self.calls: list[tuple[str, tuple, dict]] = []
         self.fail: dict[str, int] = {}
+        self.report = ReportCache()
+
+    # the SDK's report-stream cache (read without a command): properties of XArmAPI
+    @property
+    def arm(self):
+        return self.report
+
+    @property
+    def angles(self):
+        return list(self.report.angles)
+
+    @property
+    def position(self):
+        return list(self.report.position)
 
     def _record(self, name, *args, **kwargs):
         self.calls.append((name, args, kwargs))
@@ -68,6 +83,15 @@ class RecordingXArmAPI:
         self.calls.append(('disconnect', (), {}))
 
 
+class ReportCache:
+    """What the SDK's report thread keeps up to date (``XArm.reported``, ``angles``, ``position``)."""
+
+    def __init__(self) -> None:
+        self.reported = True
+        self.angles = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
+        self.position = [400.0, 0.0, 300.0, math.pi, 0.0, 0.0]  # mm, roll-pitch-yaw rad
+
+
 class Clock:
     def __init__(self) -> None:
         self.t = 100.0
@@ -80,8 +104,8 @@ def make(mode: int = 1, thread: bool = False, rate: float = 200.0):
     apis: list[RecordingXArmAPI] = []
     clock = Clock()
 
-    def factory(ip: str) -> RecordingXArmAPI:
-        apis.append(RecordingXArmAPI(ip))
+    def factory(ip: str, report_type: str) -> RecordingXArmAPI:
+        apis.append(RecordingXArmAPI(ip, report_type))
         return apis[-1]
 
     settings = {'ip': '192.168.1.185', 'mode': mode, 'api_factory': factory, 'stream_thread': thread,
@@ -106,7 +130,7 @@ def test_connect_sequence_in_servo_mode():
         ('clean_warn', (), {}), ('clean_error', (), {}), ('motion_enable', (), {'enable': True}),
         ('set_mode', (1,), {}), ('set_state', (), {'state': 0}),
         ('set_gripper_mode', (0,), {}), ('set_gripper_enable', (True,), {}), ('set_gripper_speed', (2000.0,), {}),
-        ('get_position_aa', (), {'is_radian': True}),
+        ('get_position_aa', (), {'is_radian': True}), ('get_servo_angle', (), {'is_radian': True}),
     ]
 
 
@@ -211,21 +235,74 @@ def test_gripper_closure_maps_to_pulses_850_open():
 
 
 def test_read_state_reports_arm_gripper_and_pose():
-    backend, _, _ = make()
+    backend, apis, _ = make()
     backend.connect()
+    assert apis[0].report_type == 'real'  # the 100 Hz real-time report (port 30003)
     state = backend.read_state()
     assert state.joint_names == (*DEFAULT_ARM_JOINTS, 'drive_joint')
     np.testing.assert_allclose(state.joint_positions[:7], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7])
     assert state.gripper_closure == pytest.approx(0.75)  # 212.5 of 850 pulses: 3/4 closed
     assert state.joint_positions[7] == pytest.approx(0.75 * 0.85)
     np.testing.assert_allclose(state.ee_pose.position, [0.4, 0.0, 0.3])
+    np.testing.assert_allclose(state.ee_pose.rotation, rotvec_to_matrix([math.pi, 0, 0]), atol=1e-12)
+
+
+def test_reading_the_arm_sends_no_command_so_the_setpoint_stream_never_waits_for_it():
+    """The SDK sends every command over one socket under one lock: a read command would delay the
+    next servo setpoint by its round trip. Arm joints come from the report cache; the gripper (a
+    Modbus command) is read once per gripper_read_period_s and carries its own stamp."""
+    stamps = iter(range(1_000, 10**9, 1_000))
+    backend, apis, clock = make()
+    backend.options = BackendOptions(clock_ns=lambda: next(stamps), arm_joints=DEFAULT_ARM_JOINTS, period_s=0.1)
+    backend.connect()
+    api = apis[0]
+    start = len(api.calls)
+    states = []
+    for _ in range(10):  # 10 reads over 90 ms at the bridge's 30 Hz + per-tick reads
+        states.append(backend.read_state())
+        clock.t += 0.01
+    assert names(api, start) == ['get_gripper_position']
+    assert all(s.gripper_stamp_ns == states[0].stamp_ns for s in states)
+    assert states[-1].stamp_ns > states[0].stamp_ns
+    api.report.angles = [0.0] * 7
+    clock.t += 0.02  # a period after the first read
+    state = backend.read_state()
+    assert names(api, start) == ['get_gripper_position'] * 2 and state.gripper_stamp_ns == state.stamp_ns
+    assert state.joint_positions[:7].tolist() == [0.0] * 7
+
+
+def test_the_report_cache_is_trusted_only_once_it_agrees_with_a_command_read():
+    """Before its first report the SDK's cache holds defaults (zeros): never take those for the arm."""
+    backend, apis, _ = make()
+    backend.connect()
+    api = apis[0]
+    api.report.angles = [0.0] * 7  # the SDK's initial cache, the report thread not through yet
+    start = len(api.calls)
+    state = backend.read_state()
+    assert names(api, start)[0] == 'get_servo_angle' and state.joint_positions[0] == pytest.approx(0.1)
+    api.report.angles = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]  # the first report arrived
+    start = len(api.calls)
+    backend.read_state()
+    api.report.angles = [0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]  # from now on the cache is followed
+    assert backend.read_state().joint_positions[0] == pytest.approx(0.15)
+    assert 'get_servo_angle' not in names(api, start)
+
+
+def test_while_the_report_socket_is_down_the_arm_is_read_by_command():
+    backend, apis, _ = make()
+    backend.connect()
+    apis[0].report.reported = False
+    start = len(apis[0].calls)
+    state = backend.read_state()
+    assert names(apis[0], start) == ['get_servo_angle', 'get_gripper_position'] and state.ee_pose is None
+    np.testing.assert_allclose(state.joint_positions[:7], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7])
 
 
 def test_setup_error_code_names_the_call():
     backend, apis, _ = make()
 
-    def failing(ip):
-        api = RecordingXArmAPI(ip)
+    def failing(ip, report_type):
+        api = RecordingXArmAPI(ip, report_type)
         api.fail['set_mode'] = 9
         apis.append(api)
         return api
@@ -272,6 +349,12 @@ def test_the_recording_double_matches_the_real_sdk_signatures():
 
     from xarm.wrapper import XArmAPI
 
+    # the report cache the backend reads, on the real SDK (built without connecting)
+    real = XArmAPI('192.0.2.1', is_radian=True, report_type='real', do_not_open=True)
+    assert real.arm._report_type == 'real' and real.arm.reported is False
+    assert len(real.angles) == 7 and len(real.position) == 6
+    for name in ('arm', 'angles', 'position'):
+        assert isinstance(getattr(XArmAPI, name), property), name
     for name, method in inspect.getmembers(RecordingXArmAPI, inspect.isfunction):
         if name.startswith('_'):
             continue

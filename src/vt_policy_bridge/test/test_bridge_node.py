@@ -3,18 +3,18 @@ server, the dry-run arm, synthetic cameras, and a probe serving the tactile zero
 
 from __future__ import annotations
 
-import json
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from vt_msgs_py.bag import bag_info, open_bag
-from vt_msgs_py.convert import numpy_to_image
+from vt_msgs_py.convert import numpy_to_image, stamp_to_ns
 from vt_msgs_py.typestore import new_message
 from vt_policy_bridge.bridge_node import BridgeNode, Params
-from vt_policy_bridge.messages import read_json
-from vt_policy_bridge.openpi.scripted import scripted_server
+from vt_policy_bridge.openpi.scripted import scripted_chunk, scripted_server
+from vt_policy_bridge.openpi.server import PolicyServer
 from vt_runtime.context import RELIABLE, Future
 from vt_runtime.executor import Executor
 from vt_runtime.params import parameter_table
@@ -29,8 +29,10 @@ long: {title: Long, step_budget: 2000, action_scale: 0.8, stages: [pick, place],
 
 class Graph:
     def __init__(self, tmp_path: Path, urdf: Path, zero_delay_s: float = 0.2, zero_ok: bool = True,
-                 serve_zero: bool = True, **params) -> None:
-        self.server = scripted_server(latency_ms=params.pop('latency_ms', 20)).start()
+                 serve_zero: bool = True, policy=None, **params) -> None:
+        latency_ms = params.pop('latency_ms', 20)
+        self.server = (scripted_server(latency_ms=latency_ms) if policy is None else
+                       PolicyServer(policy, latency_s=latency_ms / 1000.0)).start()
         self.ex = Executor(realtime=True)
         self.probe = self.ex.create_context('probe')
         self.zero_calls: list[int] = []
@@ -40,19 +42,19 @@ class Graph:
         if serve_zero:
             self.probe.create_service('std_srvs/srv/Trigger', '/vt/zero', self._zero)
         self.cameras_on = True
+        self.depth = False  # publish 16UC1 frames, an encoding no policy image takes
         self.publishers = [self.probe.create_publisher('sensor_msgs/msg/Image', t, RELIABLE) for t in CAMERAS]
         self.frame = np.zeros((240, 320, 3), dtype=np.uint8)
         self.probe.create_timer(1 / 30, self._publish_frames)
         self.poses: list[tuple[int, object]] = []
-        self.status: list[dict] = []
-        self.interventions: list[dict] = []
+        self.status: list = []          # vt_msgs/BridgeStatus
+        self.interventions: list = []   # vt_msgs/SafetyIntervention
         self.joint_states = 0
         self.probe.create_subscription('geometry_msgs/msg/PoseStamped', '/vt/policy/commanded_pose',
                                        lambda m: self.poses.append((self.ex.now_ns(), m)), RELIABLE)
-        self.probe.create_subscription('std_msgs/msg/String', '/vt/policy/status',
-                                       lambda m: self.status.append(read_json(m)), RELIABLE)
-        self.probe.create_subscription('std_msgs/msg/String', '/vt/policy/intervention',
-                                       lambda m: self.interventions.append(read_json(m)), RELIABLE)
+        self.probe.create_subscription('vt_msgs/msg/BridgeStatus', '/vt/policy/status', self.status.append, RELIABLE)
+        self.probe.create_subscription('vt_msgs/msg/SafetyIntervention', '/vt/policy/intervention',
+                                       self.interventions.append, RELIABLE)
         self.probe.create_subscription('sensor_msgs/msg/JointState', '/joint_states', self._count_joints, RELIABLE)
         tasks = tmp_path / 'tasks.yaml'
         tasks.write_text(TASKS)
@@ -70,7 +72,11 @@ class Graph:
     def _publish_frames(self) -> None:
         if self.cameras_on:
             for publisher in self.publishers:
-                publisher.publish(numpy_to_image(self.frame, 'rgb8', stamp_ns=self.ex.now_ns()))
+                if self.depth:
+                    frame = numpy_to_image(np.zeros((240, 320), np.uint16), '16UC1', stamp_ns=self.ex.now_ns())
+                else:
+                    frame = numpy_to_image(self.frame, 'rgb8', stamp_ns=self.ex.now_ns())
+                publisher.publish(frame)
 
     async def _zero(self, request, response):
         self.zero_calls.append(self.ex.now_ns())
@@ -141,7 +147,9 @@ def test_episode_zeroes_first_then_runs_the_chunks_and_records_everything(make_g
     np.testing.assert_allclose(zs, expected, atol=2e-4)
     assert g.commands('gripper')[0][2] == 0.0 and g.commands('gripper')[-1][2] == 1.0  # opened, then grasped
     assert g.joint_states > 10
-    assert g.status[-1]['episode']['state'] == 'finished' and g.status[-1]['policy']['connected']
+    last = g.status[-1]
+    assert (last.state, last.episode_id, last.step, last.step_budget) == ('finished', answer.episode_id, 40, 40)
+    assert last.policy_connections_open == 1 and last.round_trip_ms >= 20 and last.chunks >= 4
     # scoring closes the recording with the trial record
     scored = g.call('vt_msgs/srv/ScoreTrial', '/vt/policy/score_trial', stages=np.array([True]), note='clean')
     assert scored.success, scored.message
@@ -153,11 +161,23 @@ def test_episode_zeroes_first_then_runs_the_chunks_and_records_everything(make_g
     assert info.topics['/vt/policy/chunk'].count >= 4
     assert info.topics['/joint_states'].count > 10
     assert info.custom_data['prompt'] == 'lift the red cube' and info.custom_data['condition'] == 'multi_arrows'
-    (header,) = [json.loads(m.decode().data) for m in open_bag(folder, topics=['/vt/policy/episode'])]
-    assert (header['prompt'], header['task'], header['trial'], header['action_scale']) == (
-        'lift the red cube', 'lift', 4, 0.8)
-    (record,) = [json.loads(m.decode().data) for m in open_bag(folder, topics=['/vt/eval/trial'])]
-    assert record['stage_success'] == {'pick': True} and record['steps'] == 40 and record['note'] == 'clean'
+    (header,) = [m.decode() for m in open_bag(folder, topics=['/vt/policy/episode'])]
+    assert (header.prompt, header.task, header.trial, header.action_scale, header.schema) == (
+        'lift the red cube', 'lift', 4, 0.8, 'visible_touch_xarm')
+    assert (header.step_budget, header.execution_mode, list(header.stages)) == (40, 'sync', ['pick'])
+    (record,) = [m.decode() for m in open_bag(folder, topics=['/vt/eval/trial'])]
+    assert list(record.stages) == ['pick'] and list(record.stage_success) == [True]
+    assert (record.steps, record.note, record.outcome, record.scored) == (40, 'clean', 'finished', True)
+    chunks = [m.decode() for m in open_bag(folder, topics=['/vt/policy/chunk'])]
+    assert [c.request_index for c in chunks] == list(range(len(chunks)))  # one connection, in order
+    for k, chunk in enumerate(chunks):
+        assert (chunk.horizon, chunk.dim, chunk.used, chunk.connection) == (10, 7, True, 0)
+        np.testing.assert_array_equal(chunk.actions.reshape(10, 7), scripted_chunk(k))
+        assert chunk.round_trip_ms >= 20 and chunk.infer_ms >= 20  # the server's 20 ms latency
+        assert chunk.observation_ns < stamp_to_ns(chunk.header.stamp)
+        assert chunk.episode_id == answer.episode_id
+    statuses = [m.decode() for m in open_bag(folder, topics=['/vt/policy/status'])]
+    assert statuses and statuses[-1].episode_id == answer.episode_id
     first_action = next(iter(open_bag(folder, topics=['/vt/policy/action']))).decode()
     np.testing.assert_allclose(first_action.data, [0, 0, -0.004, 0, 0, 0, -1], atol=1e-7)
 
@@ -190,15 +210,24 @@ def test_arm_holds_when_the_server_is_killed_and_resumes_when_it_returns(make_gr
     g.ex.spin_for(0.5)
     assert episode.steps_executed == executed, 'no action may go out while the server is gone'
     assert episode.safety.counts['server_lost'] >= 10
-    lost = [i for i in g.interventions if i['reason'] == 'server_lost']
-    assert lost and lost[-1]['step'] == executed
+    lost = [i for i in g.interventions if i.reason == 'server_lost']
+    assert lost and lost[-1].step == executed and lost[-1].episode_id == episode.config.episode_id
     assert g.commands('hold')
-    assert g.status[-1]['state'] == 'running' and not g.status[-1]['policy']['connected']
+    assert g.status[-1].state == 'running' and g.status[-1].policy_connections_open == 0
+    reasons = list(g.status[-1].intervention_reasons)
+    assert g.status[-1].episode_interventions[reasons.index('server_lost')] >= 10
+    assert g.status[-1].policy_last_error
     # the server comes back on the same port: the bridge reconnects and the episode goes on
     g.server = scripted_server(port=port).start()
     assert g.ex.spin_until(lambda: episode.steps_executed > executed + 5, 5.0)
     assert g.trigger('/vt/policy/stop_episode').success
     assert episode.state.value == 'stopped'
+    # the recording (closed when the episode ended) holds every intervention, as published
+    g.ex.spin_for(0.05)  # deliver the last publications
+    (folder,) = g.record_dir.iterdir()
+    recorded = [m.decode() for m in open_bag(folder, topics=['/vt/policy/intervention'])]
+    assert [r.reason for r in recorded] == [i.reason for i in g.interventions]
+    assert sum(r.reason == 'server_lost' for r in recorded) == episode.safety.counts['server_lost']
 
 
 def test_stale_camera_holds_with_the_topic_and_age(make_graph):
@@ -211,10 +240,23 @@ def test_stale_camera_holds_with_the_topic_and_age(make_graph):
     executed = episode.steps_executed
     g.ex.spin_for(0.3)
     assert episode.steps_executed == executed
-    detail = [i['detail'] for i in g.interventions if i['reason'] == 'stale_observation'][-1]
+    detail = [i.detail for i in g.interventions if i.reason == 'stale_observation'][-1]
     assert detail.startswith('/camera/') and 'ms old, limit 200 ms' in detail
     g.cameras_on = True
     assert g.ex.spin_until(lambda: episode.steps_executed > executed, 5.0)
+
+
+def test_an_image_no_policy_can_take_holds_the_arm_and_is_counted(make_graph):
+    g = make_graph(zero_service='')
+    g.depth = True
+    assert g.start(task='long').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.observation_errors >= 3, 5.0)
+    assert episode.steps_executed == 0 and g.commands('pose') == []
+    assert "'16UC1' cannot feed a policy image" in episode.last_hold
+    assert g.ex.spin_until(lambda: g.status and g.status[-1].observation_errors >= 3, 2.0)
+    g.depth = False
+    assert g.ex.spin_until(lambda: episode.steps_executed > 0, 5.0)
 
 
 def test_estop_stops_at_once_and_latches_until_reset(make_graph):
@@ -229,7 +271,7 @@ def test_estop_stops_at_once_and_latches_until_reset(make_graph):
     assert len(g.commands('pose')) == poses
     refused = g.start(task='lift')
     assert not refused.success and 'e-stop is latched' in refused.message
-    assert g.status[-1]['state'] == 'estopped'
+    assert g.status[-1].state == 'estopped'
     assert g.trigger('/vt/policy/reset').success
     assert g.node.backend.commands[-1][0] == 'clear_stop'
     assert g.start(task='lift').success
@@ -246,9 +288,9 @@ def test_collision_ends_the_trial_failed_and_records_it(make_graph):
     assert not late.success and 'already scored' in late.message
     (folder,) = g.record_dir.iterdir()
     g.trigger('/vt/policy/reset')
-    (record,) = [json.loads(m.decode().data) for m in open_bag(folder, topics=['/vt/eval/trial'])]
-    assert record['collision'] and record['stage_success'] == {'pick': False, 'place': False}
-    assert record['outcome'] == 'failed' and record['trial'] == 7
+    (record,) = [m.decode() for m in open_bag(folder, topics=['/vt/eval/trial'])]
+    assert record.collision and list(record.stages) == ['pick', 'place'] and list(record.stage_success) == [False, False]
+    assert record.outcome == 'failed' and record.trial == 7
 
 
 def test_start_is_refused_while_running_and_for_unknown_tasks(make_graph):
@@ -278,3 +320,77 @@ def test_under_150_ms_latency_sync_waits_every_chunk_async_only_for_the_first(ma
     # 20 Hz: a 150 ms reply lands after the 3rd tick; sync holds for 3-4 ticks on each of its 4 chunks
     assert 12 <= waited['sync'] <= 18
     assert 3 <= waited['async'] <= 5
+
+
+def test_parallel_connections_remove_the_waits_single_connection_async_cannot(make_graph):
+    """20 Hz, 10-step chunks (500 ms), replies after 250 ms: one request in flight must wait for every
+    chunk (two replies do not fit in one chunk); three connections to a server answering them in
+    parallel (the scripted peer runs each connection on its own thread) wait only for the first."""
+    waited = {}
+    for connections in (1, 3):
+        g = make_graph(zero_service='', latency_ms=250, policy_connections=connections)
+        assert g.start(task='lift').success
+        episode = g.node.episode
+        assert g.ex.spin_until(lambda e=episode: e.state.ended, 15.0)
+        assert episode.steps_executed == 40
+        waited[connections] = episode.summary()['steps_waited']
+        assert g.status[-1].policy_connections == connections
+        assert g.server.connections == connections
+        g.close()
+    first = 6  # a 250 ms reply lands just after the 5th tick of 50 ms
+    assert waited[3] <= first + 3, waited
+    assert waited[1] >= waited[3] + 5, waited
+
+
+def test_connections_are_spread_over_the_endpoints_and_need_async():
+    from vt_msgs_py.errors import ConfigError
+    from vt_policy_bridge.node_setup import client_configs
+
+    p = dataclasses.replace(Params(), policy_connections=3, policy_endpoints=['gpu2:8001', 'ws://gpu3:9000'])
+    assert [c.uri for c in client_configs(p)] == ['ws://127.0.0.1:8000', 'ws://gpu2:8001', 'ws://gpu3:9000']
+    with pytest.raises(ConfigError, match="policy_endpoints: 'gpu2' is not host:port"):
+        client_configs(dataclasses.replace(p, policy_endpoints=['gpu2']))
+    with pytest.raises(ConfigError, match='policy_connections: 2 connections need execution_mode async'):
+        client_configs(dataclasses.replace(p, execution_mode='sync', policy_connections=2))
+
+
+@pytest.mark.parametrize(('reply', 'problem'), [
+    ({'actions': np.zeros((10, 8), np.float32)}, "'actions' has shape (10, 8), expected (horizon, 7)"),
+    ({'action': np.zeros((10, 7), np.float32)}, "reply has no array under 'actions' (keys: action)"),
+])
+def test_a_reply_of_the_wrong_shape_never_moves_the_arm(make_graph, reply, problem):
+    g = make_graph(zero_service='', policy=lambda obs, index: dict(reply))
+    assert g.start(task='long').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.server_errors >= 3, 5.0)
+    assert episode.steps_executed == 0 and g.commands('pose') == []
+    assert problem in episode.last_server_error
+    assert episode.safety.counts['server_lost'] >= 1
+
+
+def test_droid_preset_sends_its_keys_and_executes_8_of_15_joint_steps(make_graph):
+    seen = []
+
+    def droid_policy(obs, index):
+        seen.append({k: (v.shape, str(v.dtype)) if isinstance(v, np.ndarray) else v for k, v in obs.items()})
+        chunk = np.zeros((15, 8), np.float32)
+        chunk[:, 0] = 0.1 * np.arange(1, 16)   # joint1 velocity: the row number / 10 (normalized)
+        chunk[:, 7] = 1.0                      # gripper closed
+        return {'actions': chunk}
+
+    g = make_graph(zero_service='', policy=droid_policy, schema='droid', execution_mode='sync',
+                   image_topics=[f'observation/exterior_image_1_left={CAMERAS[0]}',
+                                 f'observation/wrist_image_left={CAMERAS[1]}'])
+    assert g.start(task='lift').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.state.ended, 10.0) and episode.steps_executed == 40
+    assert seen[0] == {'observation/exterior_image_1_left': ((224, 224, 3), 'uint8'),
+                       'observation/wrist_image_left': ((224, 224, 3), 'uint8'),
+                       'observation/joint_position': ((7,), 'float64'),
+                       'observation/gripper_position': ((1,), 'float64'), 'prompt': 'pick up the cube'}
+    assert len(seen) == 5  # 40 steps, 8 per chunk
+    joints = [c[2] for c in g.commands('joints')]
+    steps = np.diff([j['joint1'] for j in joints])
+    # 0.8 (lift's action scale) * row/10 * 0.2 rad: rows 2..8, then the next chunk starts over at row 1
+    np.testing.assert_allclose(steps[:7], 0.8 * 0.2 * 0.1 * np.arange(2, 9), atol=2e-5)  # recorded to 10 µrad
+    assert steps[7] == pytest.approx(0.8 * 0.2 * 0.1 * 1, abs=2e-5)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import json
 import os
 
 import numpy as np
@@ -74,5 +73,12 @@ def test_keypress_session_scores_stages_and_collisions(bridge):
     report = aggregate(records)
     assert report.counts[('multi_arrows', 'lift', 'pick')] == (1, 2)
     for folder in episodes.iterdir():
-        assert [json.loads(m.decode().data)['condition'] for m in open_bag(folder, topics=['/vt/eval/trial'])] == [
+        assert [m.decode().condition for m in open_bag(folder, topics=['/vt/eval/trial'])] == [
             'multi_arrows']
+
+
+def test_an_unknown_task_fails_naming_the_parameter(tmp_path):
+    from vt_msgs_py.errors import ConfigError
+
+    with Executor() as ex, pytest.raises(ConfigError, match="eval_session parameters: task: 'stack' is not one of"):
+        ex.spawn(EvalSessionNode, 'eval_session', parameters={'task': 'stack'})

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from vt_msgs_py.bag import BagWriter
 from vt_msgs_py.errors import BagError
+from vt_msgs_py.typestore import new_message
 from vt_policy_bridge.cli import main as vt_policy
 from vt_policy_bridge.evaluation.report import aggregate, load_trials, render_markdown, report_json
-from vt_policy_bridge.messages import json_message
+from vt_policy_bridge.messages import TRIAL_RESULT, trial_result
 from vt_policy_bridge.recorder import TRIAL_TOPIC
 
 STAGES = {'lift': ['pick'], 'transfer_tube': ['pick', 'insert'], 'put_mug_in_dishwasher': ['pull', 'pick', 'place'],
@@ -25,10 +27,10 @@ PAPER = {
 
 
 def trial(condition, task, index, successes, **extra):
+    """Trial ``index`` of a condition: stage ``k`` succeeds in the first ``successes[k]`` trials."""
     stages = STAGES[task]
     record = {'episode_id': f'{condition}_{task}_{index}', 'task': task, 'condition': condition, 'trial': index,
-              'stages': stages, 'stage_success': {s: index < n for s, n in zip(stages, successes, strict=True)},
-              'collision': False, 'scored': True, 'outcome': 'finished'}
+              'stages': stages, 'stage_success': [index < n for n in successes], 'outcome': 'finished'}
     record.update(extra)
     return record
 
@@ -36,7 +38,7 @@ def trial(condition, task, index, successes, **extra):
 def write_bag(folder, records):
     with BagWriter(folder) as bag:
         for i, record in enumerate(records):
-            bag.write(TRIAL_TOPIC, json_message(record), 1_000 + i)
+            bag.write(TRIAL_TOPIC, trial_result(**record), 1_000 + i)
 
 
 @pytest.fixture
@@ -100,9 +102,15 @@ def test_bad_inputs_fail_clearly(tmp_path, capsys):
     except BagError as exc:
         records_error = str(exc)
     assert records_error and "has stages ['grab'], other trials ['pick']" in records_error
-    write_bag(tmp_path / 'bad', [{'task': 'lift'}])
-    with pytest.raises(BagError, match='malformed trial record'):
+    with BagWriter(tmp_path / 'bad') as bag:  # two stages, one result
+        bag.write(TRIAL_TOPIC, new_message(TRIAL_RESULT, episode_id='e1', task='transfer_tube', condition='x',
+                                           stages=['pick', 'insert'], stage_success=np.array([True]), scored=True), 1)
+    with pytest.raises(BagError, match=r"bad: /vt/eval/trial: trial 'e1' has 1 stage results for 2 stages"):
         load_trials([tmp_path / 'bad'])
+    with BagWriter(tmp_path / 'string') as bag:  # not a TrialResult at all
+        bag.write(TRIAL_TOPIC, new_message('std_msgs/msg/String', data='{}'), 1)
+    with pytest.raises(BagError, match='/vt/eval/trial at 1 ns is a std_msgs/msg/String, not a vt_msgs/msg/TrialResult'):
+        load_trials([tmp_path / 'string'])
     with pytest.raises(BagError, match='no such recording'):
         load_trials([tmp_path / 'missing'])
     assert vt_policy(['eval-report', str(tmp_path / 'missing')]) == 1

@@ -76,11 +76,12 @@ def test_rotation_step_is_clamped_along_the_geodesic(rig):
 
 
 def test_workspace_box_clamps_the_target(rig):
-    safety, _, _ = rig
-    safety.limits = SafetyLimits(workspace_min=(0.15, -0.45, 0.29), max_step_translation_m=1.0)
-    sent = safety.send(pose_command([0.8, 0.5, 0.1]), HOME_JOINTS, 1)
-    np.testing.assert_allclose(sent.pose.position, [0.75, 0.45, 0.29])
+    safety, _, events = rig
+    safety.limits = SafetyLimits(workspace_min=(0.15, -0.45, 0.295), workspace_max=(0.405, 0.002, 0.65))
+    sent = safety.send(pose_command([0.41, 0.005, 0.29]), HOME_JOINTS, 1)  # out on x, y and z
+    np.testing.assert_allclose(sent.pose.position, [0.405, 0.002, 0.295])
     assert sent.clamped == ('workspace',) and safety.counts['workspace'] == 1
+    assert events[-1].detail == 'target [0.41, 0.005, 0.29] m clamped to [0.405, 0.002, 0.295] m'
 
 
 def test_pose_step_driving_a_joint_past_its_limit_is_refused(rig, kinematics):
@@ -97,6 +98,24 @@ def test_pose_step_driving_a_joint_past_its_limit_is_refused(rig, kinematics):
     back = Pose.from_matrix(kinematics.pose(dict(q, joint4=q['joint4'] + 0.05)))
     assert safety.send(Command(back, None, False, np.zeros(7)), q, 2) is not None
     assert safety.counts['joint_limit'] == 1
+
+
+def test_the_joint_limit_rule_judges_the_converged_ik_not_one_linearized_step(rig, kinematics):
+    """joint4 0.05 rad inside its band edge; a 30 mm / 0.15 rad step whose first DLS iterate stays
+    inside the band but whose IK solution ends 7 mrad past it: refused."""
+    safety, _, events = rig
+    safety.limits = SafetyLimits(workspace_min=(-2, -2, -2), workspace_max=(2, 2, 2))
+    q = dict(HOME_JOINTS, joint4=-0.0914889)
+    start = kinematics.pose(q)
+    target = start.copy()
+    target[:3, 3] += [-0.0025, -0.0299, -0.0001]
+    target[:3, :3] = rotvec_to_matrix([-0.0486, -0.0525, 0.1319]) @ start[:3, :3]
+    edge = -0.19198 + 0.05
+    one_step = q['joint4'] + kinematics.joint_step(q, target)[3]
+    assert one_step > edge  # what a single linearized step would have allowed
+    safety.anchor(Pose.from_matrix(start), q)
+    assert safety.send(Command(Pose.from_matrix(target), None, False, np.zeros(7)), q, 1) is None
+    assert safety.counts['joint_limit'] == 1 and 'would move to -0.149 rad' in events[-1].detail
 
 
 def test_joint_targets_are_clamped_to_limits_and_step(rig):

@@ -4,8 +4,8 @@ Subscribes: the schema's image topics (``Image`` or ``.../compressed``), ``joint
 (when the backend does not read the arm itself), the schema's taxel topic (Proprio preset),
 ``/robot_description`` (latched, when ``urdf_path`` is empty).
 
-Publishes: ``/vt/policy/status`` (String, JSON), ``/vt/policy/commanded_pose`` (PoseStamped),
-``/vt/policy/intervention`` (String, JSON), ``joint_states_topic`` (the arm and gripper joints the
+Publishes: ``/vt/policy/status`` (vt_msgs/BridgeStatus), ``/vt/policy/commanded_pose`` (PoseStamped),
+``/vt/policy/intervention`` (vt_msgs/SafetyIntervention), ``joint_states_topic`` (the arm and gripper joints the
 backend reads; not with ``xarm_ros2``), ``/diagnostics``.
 
 Services: ``/vt/policy/start_episode`` (vt_msgs/StartEpisode: re-zeroes the tactile baseline
@@ -33,20 +33,28 @@ from vt_policy_bridge.bridge_params import Params
 from vt_policy_bridge.chunking import ChunkExecutor
 from vt_policy_bridge.episode import Episode, EpisodeConfig, EpisodeState
 from vt_policy_bridge.kinematics import EeKinematics
-from vt_policy_bridge.messages import JOINT_STATE, POSE_STAMPED, STRING, json_message
+from vt_policy_bridge.messages import (
+    BRIDGE_STATUS,
+    JOINT_STATE,
+    POSE_STAMPED,
+    SAFETY_INTERVENTION,
+    safety_intervention,
+)
+from vt_policy_bridge.node_setup import prepare_process
 from vt_policy_bridge.observation import ObservationBuilder
 from vt_policy_bridge.openpi.client import PolicyClient
 from vt_policy_bridge.safety import Intervention, SafetyLayer
+from vt_policy_bridge.status import bridge_status
 from vt_policy_bridge.tasks import load_tasks
 from vt_policy_bridge.trials import TrialKeeper
-from vt_policy_bridge.worker import InferenceWorker
+from vt_policy_bridge.worker import WorkerPool
 from vt_policy_bridge.zeroing import call_trigger
 from vt_runtime.context import LATCHED, RELIABLE, SENSOR_DATA, NodeContext, SetParametersResult
 from vt_runtime.params import declare_params
 
 _LOG = logging.getLogger('vt.policy.bridge')
 
-__all__ = ['BridgeNode', 'Params', 'main']
+__all__ = ['BridgeNode', 'Params', 'main', 'prepare_process']
 
 STATUS_TOPIC = '/vt/policy/status'
 COMMANDED_POSE_TOPIC = '/vt/policy/commanded_pose'
@@ -73,12 +81,13 @@ class BridgeNode:
         self.episode: Episode | None = None
         self.backend_error = ''
         self.lifetime_interventions: dict[str, int] = {}
-        self.worker = InferenceWorker(PolicyClient(node_setup.client_config(p)), ctx.now_ns)
+        self.worker = WorkerPool([PolicyClient(c) for c in node_setup.client_configs(p)], ctx.now_ns)
         self.trials = TrialKeeper(p.record_dir, self)
-        self.status_pub = ctx.create_publisher(STRING, STATUS_TOPIC, RELIABLE)
+        self.status_pub = ctx.create_publisher(BRIDGE_STATUS, STATUS_TOPIC, RELIABLE)
         self.pose_pub = ctx.create_publisher(POSE_STAMPED, COMMANDED_POSE_TOPIC, RELIABLE)
-        self.intervention_pub = ctx.create_publisher(STRING, INTERVENTION_TOPIC, RELIABLE)
+        self.intervention_pub = ctx.create_publisher(SAFETY_INTERVENTION, INTERVENTION_TOPIC, RELIABLE)
         self.joint_pub: Any = None
+        self._gripper_published_ns: int | None = None
         self.zero_client = ctx.create_client(TRIGGER, p.zero_service) if p.zero_service else None
         for topic in sorted({slot.topic for slot in self.schema.images}):
             msgtype = 'sensor_msgs/msg/CompressedImage' if topic.endswith('/compressed') else 'sensor_msgs/msg/Image'
@@ -102,8 +111,9 @@ class BridgeNode:
         ctx.create_timer(self.period_s, self._on_control_tick)
         ctx.create_timer(1.0 / p.state_rate_hz, self._on_state_tick)
         ctx.create_timer(1.0 / p.status_rate_hz, self.publish_status)
+        servers = sorted({w.client.config.uri for w in self.worker.workers})
         self.log.info(f'bridge: schema {self.schema.name} at {rate:g} Hz, {p.execution_mode} chunks, backend '
-                      f'{p.backend}, policy ws://{p.policy_host}:{p.policy_port}, images '
+                      f'{p.backend}, policy {", ".join(servers)} ({self.worker.size} connection(s)), images '
                       + ', '.join(ctx.resolve_topic_name(s.topic) for s in self.schema.images))
 
     def _on_set_parameters(self, changes: list[Any]) -> SetParametersResult:
@@ -166,10 +176,25 @@ class BridgeNode:
             self.backend_error = str(exc)
             self.log.warning(f'reading the robot failed: {exc}', throttle_duration_sec=2.0)
             return
-        self.builder.update_joints(state.joint_names, state.joint_positions, state.stamp_ns)
-        msg = dict_to_joint_state(state.positions(), state.stamp_ns)
+        positions = state.positions()
+        gripper_stamp = state.stamp_ns if state.gripper_stamp_ns is None else state.gripper_stamp_ns
+        if gripper_stamp == state.stamp_ns:
+            self._publish_joints(positions, state.stamp_ns)
+            return
+        # the gripper was read earlier than the arm: each goes out with its own stamp (merged by name)
+        arm = set(self.p.arm_joints)
+        self._publish_joints({n: v for n, v in positions.items() if n in arm}, state.stamp_ns)
+        if gripper_stamp != self._gripper_published_ns:
+            self._gripper_published_ns = gripper_stamp
+            self._publish_joints({n: v for n, v in positions.items() if n not in arm}, gripper_stamp)
+
+    def _publish_joints(self, positions: dict[str, float], stamp_ns: int) -> None:
+        if not positions or self.builder is None:
+            return
+        self.builder.update_joints(list(positions), list(positions.values()), stamp_ns)
+        msg = dict_to_joint_state(positions, stamp_ns)
         self.joint_pub.publish(msg)
-        self.trials.record(self.p.joint_states_topic, JOINT_STATE, msg, state.stamp_ns)
+        self.trials.record(self.p.joint_states_topic, JOINT_STATE, msg, stamp_ns)
 
     # --- inputs ----------------------------------------------------------------------------------------
     def _on_image(self, topic: str, msg: Any) -> None:
@@ -198,40 +223,39 @@ class BridgeNode:
     # --- safety and status ------------------------------------------------------------------------------
     def _on_intervention(self, event: Intervention) -> None:
         self.lifetime_interventions[event.reason] = self.lifetime_interventions.get(event.reason, 0) + 1
-        step = self.episode.steps_executed if self.episode is not None else -1
-        msg = json_message({'reason': event.reason, 'detail': event.detail, 'step': step, 'stamp_ns': event.stamp_ns})
+        episode = self.episode
+        step = episode.steps_executed if episode is not None else -1
+        episode_id = episode.config.episode_id if episode is not None else ''
+        msg = safety_intervention(event.reason, event.detail, step, episode_id, event.stamp_ns)
         self.intervention_pub.publish(msg)
-        self.trials.record(INTERVENTION_TOPIC, STRING, msg, event.stamp_ns)
+        self.trials.record(INTERVENTION_TOPIC, SAFETY_INTERVENTION, msg, event.stamp_ns)
         self.log.warning(f'safety: {event.reason}: {event.detail}', throttle_duration_sec=1.0)
 
-    def status(self) -> dict[str, Any]:
-        stats = self.worker.client.stats
-        episode = self.episode
-        state = 'idle' if episode is None else episode.state.value
+    @property
+    def state(self) -> str:
+        """idle, the episode's state, or estopped while the e-stop is latched."""
         if self.safety is not None and self.safety.estopped:
-            state = 'estopped'
-        return {
-            'state': state, 'schema': self.schema.name, 'backend': self.p.backend,
-            'backend_connected': bool(self.backend is not None and self.backend.connected),
-            'backend_error': self.backend_error, 'episode': episode.summary() if episode is not None else None,
-            'policy': {'uri': self.worker.client.config.uri, 'connected': self.worker.connected,
-                       'round_trip_ms': None if stats.last_round_trip_s is None else stats.last_round_trip_s * 1000,
-                       'infer_ms': stats.last_infer_ms, 'connects': stats.connects, 'timeouts': stats.timeouts,
-                       'server_errors': stats.server_errors, 'last_error': stats.last_error},
-            'interventions': dict(self.lifetime_interventions),
-        }
+            return 'estopped'
+        return 'idle' if self.episode is None else self.episode.state.value
+
+    def status(self) -> Any:
+        """The ``vt_msgs/BridgeStatus`` of now."""
+        return bridge_status(self.ctx.now_ns(), self.state, self.schema.name, self.p.backend,
+                             bool(self.backend is not None and self.backend.connected), self.backend_error,
+                             self.episode.summary() if self.episode is not None else {},
+                             self.lifetime_interventions, self.worker)
 
     def publish_status(self) -> None:
-        status = self.status()
-        msg = json_message(status)
+        msg = self.status()
         self.status_pub.publish(msg)
-        self.trials.record(STATUS_TOPIC, STRING, msg, self.ctx.now_ns())
+        self.trials.record(STATUS_TOPIC, BRIDGE_STATUS, msg, self.ctx.now_ns())
         if self.diagnostics is not None:
-            level = 'ERROR' if status['state'] == 'estopped' or self.backend_error else (
-                'WARN' if not status['policy']['connected'] else 'OK')
-            self.diagnostics.update('policy bridge', level, status['state'], {
-                'policy_connected': status['policy']['connected'], 'backend_error': self.backend_error,
-                'interventions': sum(self.lifetime_interventions.values())})
+            connected = msg.policy_connections_open > 0
+            level = 'ERROR' if msg.state == 'estopped' or self.backend_error else ('OK' if connected else 'WARN')
+            self.diagnostics.update('policy bridge', level, msg.state, {
+                'policy_connected': f'{msg.policy_connections_open}/{msg.policy_connections}',
+                'backend_error': self.backend_error, 'interventions': sum(self.lifetime_interventions.values()),
+                'observation_errors': msg.observation_errors, 'server_errors': msg.server_errors})
 
     # --- services ---------------------------------------------------------------------------------------
     async def _on_start(self, request: Any, response: Any) -> Any:
@@ -249,7 +273,7 @@ class BridgeNode:
                                self.p.max_hold_s)
         p = self.p
         executor = ChunkExecutor(p.execution_mode, self.period_s, self.schema.action.steps_per_chunk,
-                                 p.async_margin_steps, p.initial_latency_s)
+                                 p.async_margin_steps, p.initial_latency_s, max_in_flight=self.worker.size)
         decoder = ActionDecoder(self.schema.action, task.action_scale, p.arm_joints)
         assert self.builder is not None and self.safety is not None
         episode = Episode(config, self.schema, self.builder, decoder, executor, self.safety, self.worker, self.trials)
@@ -360,23 +384,8 @@ def _diagnostics(ctx: NodeContext, hardware_id: str) -> Any:
 
 
 def main(args: list[str] | None = None) -> int:
-    """``ros2 run vt_policy_bridge bridge_node``.
-
-    Everything long-lived is imported before spinning and then frozen out of the garbage
-    collector (``gc.freeze()``): a full collection over Pinocchio, numpy and rclpy objects would
-    otherwise stall the 10 Hz control timer for tens of milliseconds now and then.
-    """
-    import gc
-    from importlib import import_module
-
+    """``ros2 run vt_policy_bridge bridge_node`` (after :func:`prepare_process`)."""
     from vt_runtime.ros_adapter import spin_node
 
-    for module in ('pinocchio', 'PIL.Image', 'websockets.sync.client', 'vt_overlay.kinematics'):
-        import_module(module)
-    from vt_msgs_py.typestore import typestore
-
-    typestore()
-    gc.collect()
-    gc.freeze()
+    prepare_process()
     return spin_node(BridgeNode, 'bridge_node', args)
-

@@ -26,6 +26,13 @@ class Params:
                                    read_only=True, range=(0.05, 60.0))
     backoff_max_s: float = param(5.0, 'longest wait between reconnect attempts, s', read_only=True,
                                  range=(0.1, 60.0))
+    # async: requests in flight at once; only a server computing them in parallel gains from more than 1
+    policy_connections: int = param(1, 'async: connections, i.e. requests in flight at once; more than 1 only '
+                                    'for servers that compute them in parallel (replicas), never for one openpi '
+                                    'server', read_only=True, range=(1, 16))
+    # further servers (replicas) the connections are spread over, round robin after policy_host:policy_port
+    policy_endpoints: list[str] = param([], 'more servers as host:port (replicas); connection i dials entry '
+                                        'i mod n of [policy_host:policy_port, *policy_endpoints]', read_only=True)
     # chunk execution
     execution_mode: str = param('async', 'sync: execute steps_per_chunk then infer; async: infer ahead and '
                                 'stitch by time', read_only=True, choices=('sync', 'async'))

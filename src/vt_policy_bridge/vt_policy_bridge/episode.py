@@ -31,7 +31,7 @@ from vt_policy_bridge.observation import ObservationBuilder, RobotSnapshot
 from vt_policy_bridge.safety import SafetyLayer, SentCommand
 from vt_policy_bridge.schemas import ObservationSchema
 from vt_policy_bridge.tasks import TaskPreset
-from vt_policy_bridge.worker import InferenceOutcome, InferenceWorker
+from vt_policy_bridge.worker import InferenceOutcome, InferenceWorker, WorkerPool
 
 _LOG = logging.getLogger('vt.policy.episode')
 
@@ -70,7 +70,7 @@ class EpisodeConfig:
 class EpisodeListener:
     """Hooks the node implements to publish and record; the defaults do nothing."""
 
-    def on_chunk(self, actions: np.ndarray, outcome: InferenceOutcome) -> None: ...
+    def on_chunk(self, actions: np.ndarray, outcome: InferenceOutcome, used: bool) -> None: ...
 
     def on_step(self, step: int, raw: np.ndarray, sent: SentCommand) -> None: ...
 
@@ -83,8 +83,8 @@ class Episode:
     """State machine of one episode (see the module docstring)."""
 
     def __init__(self, config: EpisodeConfig, schema: ObservationSchema, builder: ObservationBuilder,
-                 decoder: ActionDecoder, executor: ChunkExecutor, safety: SafetyLayer, worker: InferenceWorker,
-                 listener: EpisodeListener | None = None) -> None:
+                 decoder: ActionDecoder, executor: ChunkExecutor, safety: SafetyLayer,
+                 worker: InferenceWorker | WorkerPool, listener: EpisodeListener | None = None) -> None:
         self.config = config
         self.schema = schema
         self.builder = builder
@@ -97,6 +97,7 @@ class Episode:
         self.reason = ''
         self.steps_executed = 0
         self.server_errors = 0
+        self.observation_errors = 0
         self.last_server_error = ''
         self.last_hold = ''
         self.started_ns: int | None = None
@@ -165,7 +166,8 @@ class Episode:
 
     def _on_outcome(self, outcome: InferenceOutcome) -> None:
         if outcome.error is not None and not isinstance(outcome.error, PolicyServerError):
-            self.executor.request_failed()  # the observation could not be built (a bad image): retry
+            self.executor.request_failed(outcome.request_ns)  # the observation was unusable (a bad image): retry
+            self.observation_errors += 1
             self.last_hold = str(outcome.error)
             self.listener.on_server_error(f'observation not usable: {outcome.error}', outcome.arrival_ns)
             return
@@ -173,7 +175,7 @@ class Episode:
             self.server_errors += 1
             self._server_failing = True
             self.last_server_error = str(outcome.error)
-            self.executor.request_failed()
+            self.executor.request_failed(outcome.request_ns)
             self.listener.on_server_error(self.last_server_error, outcome.arrival_ns)
             return
         actions = outcome.result.outputs.get(self.schema.action.key)
@@ -187,7 +189,7 @@ class Episode:
             self.server_errors += 1
             self._server_failing = True
             self.last_server_error = problem
-            self.executor.request_failed()
+            self.executor.request_failed(outcome.request_ns)
             self.listener.on_server_error(problem, outcome.arrival_ns)
             return
         if actions.shape[0] != spec.horizon and not self._horizon_warned:
@@ -195,8 +197,8 @@ class Episode:
             _LOG.warning('chunks have %d steps, the schema says %d', actions.shape[0], spec.horizon)
         self._server_failing = False
         chunk = np.asarray(actions, dtype=np.float64)
-        self.executor.on_chunk(chunk, outcome.request_ns, outcome.arrival_ns)
-        self.listener.on_chunk(chunk, outcome)
+        used = self.executor.on_chunk(chunk, outcome.request_ns, outcome.arrival_ns)
+        self.listener.on_chunk(chunk, outcome, used)
 
     def _hold(self, reason: str, detail: str, now_ns: int) -> None:
         self.safety.hold(reason, detail, now_ns)
@@ -247,7 +249,8 @@ class Episode:
             'task': self.config.task.name, 'prompt': self.config.prompt, 'condition': self.config.condition,
             'trial': self.config.trial, 'step': self.steps_executed, 'step_budget': self.config.task.step_budget,
             'steps_waited': stats.steps_waited, 'steps_skipped': stats.steps_skipped,
-            'chunks': stats.chunks_received, 'server_errors': self.server_errors,
+            'chunks': stats.chunks_received, 'chunks_discarded': stats.chunks_discarded,
+            'server_errors': self.server_errors, 'observation_errors': self.observation_errors,
             'latency_estimate_ms': round(self.executor.latency_s * 1000.0, 1),
             'interventions': dict(self.safety.counts), 'last_hold': self.last_hold,
         }

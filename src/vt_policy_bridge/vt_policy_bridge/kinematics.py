@@ -136,6 +136,29 @@ class EeKinematics:
         jac = self.jacobian(positions)
         return jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(6), error)
 
+    def predict_joint_step(self, positions: Mapping[str, float], target: np.ndarray, iterations: int = 6,
+                           tolerance_m: float = 1e-5, tolerance_rad: float = 1e-4) -> np.ndarray:
+        """The arm-joint move (radians) that reaches ``target`` from ``positions``, not clamped to limits.
+
+        Damped least squares iterated from the measured joints until the pose error is below the
+        tolerances (two or three iterations for a 30 mm / 0.15 rad step): the local IK solution a
+        controller moving continuously from here ends up at, which is what the joint-limit rule
+        must judge. A single linearized step misjudges it by up to ~0.05 rad, the size of the
+        margin. Joints beyond the limits are kept as predicted, so the rule sees the violation.
+        """
+        start = np.array([float(positions[n]) for n in self.arm_joints])
+        q = start.copy()
+        fixed = {n: float(v) for n, v in positions.items() if n not in self.arm_joints}
+        for _ in range(iterations):
+            current = {**fixed, **dict(zip(self.arm_joints, q, strict=True))}
+            pose = self.pose(current)
+            error_m = float(np.linalg.norm(target[:3, 3] - pose[:3, 3]))
+            error_rad = float(np.linalg.norm(matrix_to_rotvec(target[:3, :3] @ pose[:3, :3].T)))
+            if error_m < tolerance_m and error_rad < tolerance_rad:
+                break
+            q = q + self.joint_step(current, target)
+        return q - start
+
     def solve_ik(self, target: np.ndarray, seed: Mapping[str, float], iterations: int = 30,
                  damping: float = 1e-3, tolerance_m: float = 1e-5, tolerance_rad: float = 1e-4) -> IkResult:
         """Damped least squares towards ``target`` (4x4, base frame) from ``seed`` (radians).

@@ -1,4 +1,5 @@
-"""Turning the bridge node's parameters into its parts (schema, kinematics, backend, limits).
+"""Turning the bridge node's parameters into its parts (schema, kinematics, backend, limits, clients),
+and preparing its process for the control timer (:func:`prepare_process`).
 
 Kept apart from :mod:`vt_policy_bridge.bridge_node` so that the node module stays a readable
 list of topics, services and callbacks, and so the CLI and the benchmark build the very same
@@ -48,9 +49,32 @@ def safety_limits(p: Any) -> SafetyLimits:
 
 
 def client_config(p: Any) -> ClientConfig:
-    return ClientConfig(host=p.policy_host, port=p.policy_port, api_key=p.policy_api_key or None,
-                        connect_timeout_s=p.connect_timeout_s, infer_timeout_s=p.infer_timeout_s,
-                        backoff_max_s=p.backoff_max_s)
+    """The client of the primary server (``policy_host``:``policy_port``)."""
+    return client_configs(p)[0]
+
+
+def parse_endpoint(entry: str, field: str) -> tuple[str, int]:
+    """``'host:port'`` or ``'ws://host:port'`` -> (host, port); a ws:// URI is kept whole (port 0)."""
+    text = entry.strip()
+    if text.startswith(('ws://', 'wss://')):
+        return text, 0
+    host, sep, port = text.rpartition(':')
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError('bridge_node parameters', field, f'{entry!r} is not host:port')
+    return host, int(port)
+
+
+def client_configs(p: Any) -> list[ClientConfig]:
+    """One client per connection (``policy_connections``), round robin over the endpoints."""
+    endpoints = [(p.policy_host, p.policy_port)] + [parse_endpoint(e, 'policy_endpoints') for e in p.policy_endpoints]
+    if p.policy_connections > 1 and p.execution_mode != 'async':
+        raise ConfigError('bridge_node parameters', 'policy_connections',
+                          f'{p.policy_connections} connections need execution_mode async (sync has one request '
+                          'in flight)')
+    return [ClientConfig(host=host, port=port, api_key=p.policy_api_key or None,
+                         connect_timeout_s=p.connect_timeout_s, infer_timeout_s=p.infer_timeout_s,
+                         backoff_max_s=p.backoff_max_s)
+            for host, port in (endpoints[i % len(endpoints)] for i in range(p.policy_connections))]
 
 
 def backend_settings(p: Any) -> dict[str, Any]:
@@ -74,3 +98,32 @@ def build_backend(p: Any, period_s: float, clock_ns: Callable[[], int], kinemati
     options = BackendOptions(clock_ns=clock_ns, arm_joints=tuple(p.arm_joints), period_s=period_s,
                              settings=backend_settings(p), kinematics=kinematics, ctx=ctx, initial_joints=initial)
     return make_backend(p.backend, options)
+
+
+#: GIL switch interval of the bridge process, seconds (Python's default is 5 ms).
+SWITCH_INTERVAL_S = 0.0005
+
+
+def prepare_process() -> None:
+    """Make the process fit for a 10 Hz control timer that must fire within a few milliseconds.
+
+    * Everything long-lived is imported first and then frozen out of the garbage collector
+      (``gc.freeze()``): a full collection over Pinocchio, numpy and rclpy objects would otherwise
+      stall the timer for tens of milliseconds now and then (52 ms measured).
+    * The GIL switch interval drops from 5 ms to 0.5 ms: while the inference worker packs an
+      observation or a websocket thread copies a frame, the timer's thread waited up to a full
+      interval for the GIL; with 5 ms, half of the benchmark's async runs on the loaded 2-core
+      machine had a p99 tick error over 5 ms (up to 23 ms), with 0.5 ms none did (0.5-4.8 ms).
+    """
+    import gc
+    import sys
+    from importlib import import_module
+
+    for module in ('pinocchio', 'PIL.Image', 'websockets.sync.client', 'vt_overlay.kinematics'):
+        import_module(module)
+    from vt_msgs_py.typestore import typestore
+
+    typestore()
+    gc.collect()
+    gc.freeze()
+    sys.setswitchinterval(SWITCH_INTERVAL_S)

@@ -8,15 +8,17 @@ it. Topics (all also published live by the bridge, except ``/vt/policy/chunk``):
 =========================  ===============================  ======================================
 topic                      type                             content
 =========================  ===============================  ======================================
-/vt/policy/episode         std_msgs/String (JSON)           prompt, task, preset, condition, trial
-/vt/policy/chunk           std_msgs/Float32MultiArray       each chunk received, (horizon, dim)
+/vt/policy/episode         vt_msgs/EpisodeInfo              prompt, task, preset, condition, trial
+/vt/policy/chunk           vt_msgs/PolicyChunk              each chunk received and its timing
 /vt/policy/action          std_msgs/Float64MultiArray       each executed step as received
 /vt/policy/commanded_pose  geometry_msgs/PoseStamped        each pose target sent (after clamping)
-/vt/policy/intervention    std_msgs/String (JSON)           reason, detail, step
-/vt/policy/status          std_msgs/String (JSON)           the status topic
+/vt/policy/intervention    vt_msgs/SafetyIntervention       reason, detail, step
+/vt/policy/status          vt_msgs/BridgeStatus             the status topic
 /joint_states              sensor_msgs/JointState           the states the backend read
-/vt/eval/trial             std_msgs/String (JSON)           outcome, stage scores, collision
+/vt/eval/trial             vt_msgs/TrialResult              outcome, stage scores, collision
 =========================  ===============================  ======================================
+
+The prompt, task, schema and condition are also the recording's custom data (``bag_info``).
 """
 
 from __future__ import annotations
@@ -28,14 +30,7 @@ from typing import Any
 import numpy as np
 
 from vt_msgs_py.errors import BagError
-from vt_policy_bridge.messages import (
-    FLOAT32_ARRAY,
-    FLOAT64_ARRAY,
-    POSE_STAMPED,
-    STRING,
-    float_array,
-    json_message,
-)
+from vt_policy_bridge.messages import EPISODE_INFO, FLOAT64_ARRAY, POLICY_CHUNK, POSE_STAMPED, float_array
 
 _LOG = logging.getLogger('vt.policy.recorder')
 
@@ -74,17 +69,18 @@ class EpisodeRecorder:
             self.write_errors += 1
             _LOG.error('recording %s to %s failed (%d so far): %s', topic, self.folder, self.write_errors, exc)
 
-    def episode(self, info: dict[str, Any], stamp_ns: int) -> None:
-        self._write(EPISODE_TOPIC, STRING, json_message(info), stamp_ns)
-        for key in ('prompt', 'task', 'preset', 'condition'):
-            if key in info:
-                try:
-                    self._writer.set_custom_data(key, str(info[key]))
-                except (BagError, AttributeError, ValueError) as exc:
-                    _LOG.warning('custom data %s not recorded: %s', key, exc)
+    def episode(self, info: Any, stamp_ns: int) -> None:
+        """The ``vt_msgs/EpisodeInfo`` header; its prompt, task, schema, condition also as custom data."""
+        self._write(EPISODE_TOPIC, EPISODE_INFO, info, stamp_ns)
+        for key in ('prompt', 'task', 'schema', 'condition'):
+            try:
+                self._writer.set_custom_data(key, str(getattr(info, key)))
+            except (BagError, AttributeError, ValueError) as exc:
+                _LOG.warning('custom data %s not recorded: %s', key, exc)
 
-    def chunk(self, actions: np.ndarray, stamp_ns: int) -> None:
-        self._write(CHUNK_TOPIC, FLOAT32_ARRAY, float_array(actions, ('step', 'value'), 'float32'), stamp_ns)
+    def chunk(self, msg: Any, stamp_ns: int) -> None:
+        """A ``vt_msgs/PolicyChunk`` (the actions as received, the request's timing)."""
+        self._write(CHUNK_TOPIC, POLICY_CHUNK, msg, stamp_ns)
 
     def action(self, raw: np.ndarray, stamp_ns: int) -> None:
         self._write(ACTION_TOPIC, FLOAT64_ARRAY, float_array(raw, ('value',)), stamp_ns)

@@ -12,7 +12,8 @@ step_rotation       rotation step above ``max_step_rotation_rad``               
 workspace           target position outside the base-frame box                       clamped
 joint_step          a joint target step above ``max_step_joint_rad``                 clamped
 joint_limit         joint target outside [lower + margin, upper - margin], or a      clamped /
-                    pose step that would drive a joint further past that band        refused
+                    pose step whose IK (iterated from the measured joints) drives    refused
+                    a joint further past that band
 stale_observation   an input older than its limit                                    hold
 server_lost         no chunk because the policy server is unreachable or failing     hold
 ==================  ===============================================================  ==========
@@ -100,7 +101,8 @@ class SafetyLayer:
     :param backend: where commands go.
     :param limits: the limits above.
     :param joint_limits: URDF limits of the arm joints, radians.
-    :param kinematics: predicts the joint step of a pose target (joint-limit rule); optional.
+    :param kinematics: predicts the joint move of a pose target (joint-limit rule; IK iterated from
+        the measured joints to convergence); optional.
     :param on_intervention: called with every :class:`Intervention` (publishing, recording).
     """
 
@@ -224,7 +226,7 @@ class SafetyLayer:
         if not names:
             return False
         if self.kinematics is not None and all(n in measured for n in self.kinematics.arm_joints):
-            step = self.kinematics.joint_step(measured, target.matrix())
+            step = self.kinematics.predict_joint_step(measured, target.matrix())
             deltas = dict(zip(self.kinematics.arm_joints, step, strict=True))
         else:
             deltas = dict.fromkeys(names, 0.0)

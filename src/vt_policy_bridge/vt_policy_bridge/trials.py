@@ -16,8 +16,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vt_msgs_py.convert import make_header
+from vt_msgs_py.typestore import new_message
 from vt_policy_bridge.episode import Episode, EpisodeListener, EpisodeState
-from vt_policy_bridge.messages import POSE_STAMPED, STRING, json_message, pose_stamped
+from vt_policy_bridge.messages import (
+    EPISODE_INFO,
+    POSE_STAMPED,
+    TRIAL_RESULT,
+    policy_chunk,
+    pose_stamped,
+    trial_result,
+)
 from vt_policy_bridge.recorder import COMMANDED_POSE_TOPIC, TRIAL_TOPIC, EpisodeRecorder
 from vt_policy_bridge.safety import SentCommand
 from vt_policy_bridge.worker import InferenceOutcome
@@ -63,11 +72,13 @@ class TrialKeeper(EpisodeListener):
         self.awaiting_score = False
         if self.recorder is not None:
             c = episode.config
-            self.recorder.episode({
-                'episode_id': c.episode_id, 'prompt': c.prompt, 'task': c.task.name, 'stages': list(c.task.stages),
-                'step_budget': c.task.step_budget, 'action_scale': c.task.action_scale, 'condition': c.condition,
-                'trial': c.trial, 'preset': episode.schema.name, 'execution_mode': episode.executor.mode.value,
-                'delta_reference': c.delta_reference}, self.node.ctx.now_ns())
+            now = self.node.ctx.now_ns()
+            self.recorder.episode(new_message(
+                EPISODE_INFO, header=make_header(now, ''), episode_id=c.episode_id, prompt=c.prompt, task=c.task.name,
+                stages=list(c.task.stages), step_budget=c.task.step_budget, action_scale=c.task.action_scale,
+                condition=c.condition, trial=c.trial, schema=episode.schema.name,
+                execution_mode=episode.executor.mode.value, delta_reference=c.delta_reference,
+                policy_connections=episode.executor.max_in_flight), now)
 
     def record(self, topic: str, msgtype: str, msg: Any, stamp_ns: int) -> None:
         if self.recorder is not None:
@@ -83,9 +94,15 @@ class TrialKeeper(EpisodeListener):
             self.recorder = None
 
     # --- episode events ----------------------------------------------------------------------------
-    def on_chunk(self, actions: np.ndarray, outcome: InferenceOutcome) -> None:
-        if self.recorder is not None:
-            self.recorder.chunk(actions, outcome.arrival_ns)
+    def on_chunk(self, actions: np.ndarray, outcome: InferenceOutcome, used: bool) -> None:
+        if self.recorder is None or outcome.result is None or self.episode is None:
+            return
+        result = outcome.result
+        self.recorder.chunk(policy_chunk(
+            actions, episode_id=self.episode.config.episode_id, observation_ns=outcome.request_ns,
+            arrival_ns=outcome.arrival_ns, request_index=result.request_index, connection=outcome.connection,
+            round_trip_s=result.round_trip_s, infer_ms=result.server_timing.infer_ms,
+            prev_total_ms=result.server_timing.prev_total_ms, used=used), outcome.arrival_ns)
 
     def on_step(self, step: int, raw: np.ndarray, sent: SentCommand) -> None:
         if self.recorder is not None:
@@ -154,5 +171,11 @@ class TrialKeeper(EpisodeListener):
             'steps': episode.steps_executed, 'interventions': dict(episode.safety.counts),
         }
         self.last_trial = record
-        self.record(TRIAL_TOPIC, STRING, json_message(record), self.node.ctx.now_ns())
+        now = self.node.ctx.now_ns()
+        msg = trial_result(episode_id=c.episode_id, task=c.task.name, condition=c.condition, trial=c.trial,
+                           stages=c.task.stages, stage_success=[success[s] for s in c.task.stages],
+                           collision=collision, scored=scored, prompt=c.prompt, note=note,
+                           outcome=episode.state.value, end_reason=episode.reason, steps=episode.steps_executed,
+                           interventions=episode.safety.counts, stamp_ns=now)
+        self.record(TRIAL_TOPIC, TRIAL_RESULT, msg, now)
         _LOG.info('trial %s: %s', c.episode_id, record['stage_success'])

@@ -1,25 +1,30 @@
-"""The inference worker: one thread owning the :class:`~vt_policy_bridge.openpi.client.PolicyClient`.
+"""Inference workers: each a thread owning one :class:`~vt_policy_bridge.openpi.client.PolicyClient`.
 
 The control loop must never block on the network, so it only :meth:`~InferenceWorker.submit`\\ s
 an observation and :meth:`~InferenceWorker.poll`\\ s for the outcome on later ticks. The thread
 keeps the connection up on its own: it reconnects with the client's backoff whenever the link is
 down, waiting on an event (never spinning, never sleeping past :meth:`~InferenceWorker.stop`).
+
+:class:`WorkerPool` runs several (the bridge's ``policy_connections``), one connection each, for
+async execution against servers that compute requests in parallel; it has the worker's
+interface, so the episode does not care how many there are.
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import logging
 import queue
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from vt_msgs_py.errors import VtError
 from vt_policy_bridge.errors import PolicyConnectionError, PolicyServerError
 from vt_policy_bridge.observation import Observation
-from vt_policy_bridge.openpi.client import InferenceResult, PolicyClient
+from vt_policy_bridge.openpi.client import ClientStats, InferenceResult, PolicyClient
 
 _LOG = logging.getLogger('vt.policy.worker')
 
@@ -30,12 +35,14 @@ class InferenceOutcome:
 
     :param request_ns: node time the observation was taken (what the chunk is stitched against).
     :param arrival_ns: node time the outcome was ready.
+    :param connection: index of the worker (connection) that produced it.
     """
 
     request_ns: int
     arrival_ns: int
     result: InferenceResult | None
     error: VtError | None
+    connection: int = 0
 
 
 class InferenceWorker:
@@ -43,13 +50,16 @@ class InferenceWorker:
 
     :param client: the (not yet connected) policy client; the worker owns it from now on.
     :param clock_ns: the node's clock, for request/arrival stamps.
+    :param index: this worker's connection number, stamped on its outcomes.
     """
 
-    def __init__(self, client: PolicyClient, clock_ns: Callable[[], int]) -> None:
+    def __init__(self, client: PolicyClient, clock_ns: Callable[[], int], index: int = 0) -> None:
         self.client = client
+        self.index = int(index)
         self._clock_ns = clock_ns
         self._jobs: queue.Queue[tuple[Observation, int]] = queue.Queue(maxsize=1)
-        self._outcomes: queue.Queue[InferenceOutcome] = queue.Queue()
+        # finished outcomes, oldest first (deque appends and pops are atomic; peek needs no lock)
+        self._outcomes: collections.deque[InferenceOutcome] = collections.deque()
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._busy = threading.Event()
@@ -96,8 +106,15 @@ class InferenceWorker:
     def poll(self) -> InferenceOutcome | None:
         """The next finished outcome, if any (non-blocking)."""
         try:
-            return self._outcomes.get_nowait()
-        except queue.Empty:
+            return self._outcomes.popleft()
+        except IndexError:
+            return None
+
+    def peek(self) -> InferenceOutcome | None:
+        """The next finished outcome without taking it (non-blocking)."""
+        try:
+            return self._outcomes[0]
+        except IndexError:
             return None
 
     def drain(self) -> None:
@@ -121,7 +138,7 @@ class InferenceWorker:
                 self._wake.clear()
                 continue
             try:
-                self._outcomes.put(self._infer(observation, request_ns))
+                self._outcomes.append(self._infer(observation, request_ns))
             finally:
                 self._busy.clear()
 
@@ -130,16 +147,99 @@ class InferenceWorker:
             data = observation.materialize() if isinstance(observation, Observation) else observation
         except VtError as exc:  # e.g. an image whose encoding cannot feed a policy
             _LOG.warning('observation not usable: %s', exc)
-            return InferenceOutcome(request_ns, self._clock_ns(), None, exc)
+            return InferenceOutcome(request_ns, self._clock_ns(), None, exc, self.index)
         if not self.client.connected:
             try:
                 self.client.connect()
             except PolicyConnectionError as exc:
-                return InferenceOutcome(request_ns, self._clock_ns(), None, exc)
+                return InferenceOutcome(request_ns, self._clock_ns(), None, exc, self.index)
         start = time.monotonic()
         try:
             result = self.client.infer(data)
         except PolicyServerError as exc:
             _LOG.warning('inference failed after %.0f ms: %s', (time.monotonic() - start) * 1000, exc)
-            return InferenceOutcome(request_ns, self._clock_ns(), None, exc)
-        return InferenceOutcome(request_ns, self._clock_ns(), result, None)
+            return InferenceOutcome(request_ns, self._clock_ns(), None, exc, self.index)
+        return InferenceOutcome(request_ns, self._clock_ns(), result, None, self.index)
+
+
+class WorkerPool:
+    """Several :class:`InferenceWorker`\\ s (one connection each) behind the worker's interface.
+
+    :meth:`submit` hands the observation to an idle worker (a connected one first) and returns
+    False when all are busy; :meth:`poll` collects outcomes from all of them.
+
+    :param clients: one (not yet connected) client per connection.
+    :param clock_ns: the node's clock, for request/arrival stamps.
+    """
+
+    def __init__(self, clients: Sequence[PolicyClient], clock_ns: Callable[[], int]) -> None:
+        if not clients:
+            raise ValueError('a worker pool needs at least one client')
+        self.workers = [InferenceWorker(client, clock_ns, i) for i, client in enumerate(clients)]
+
+    @property
+    def size(self) -> int:
+        return len(self.workers)
+
+    @property
+    def client(self) -> PolicyClient:
+        """The first connection's client (its configuration names the primary server)."""
+        return self.workers[0].client
+
+    @property
+    def connected(self) -> bool:
+        """At least one connection is up."""
+        return any(w.connected for w in self.workers)
+
+    @property
+    def connected_count(self) -> int:
+        return sum(w.connected for w in self.workers)
+
+    @property
+    def busy(self) -> bool:
+        """Every connection has a request outstanding."""
+        return all(w.busy for w in self.workers)
+
+    @property
+    def connect_errors(self) -> int:
+        return sum(w.connect_errors for w in self.workers)
+
+    def start(self) -> None:
+        for worker in self.workers:
+            worker.start()
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        for worker in self.workers:
+            worker.stop(timeout_s)
+
+    def submit(self, observation: Observation | dict[str, Any], request_ns: int) -> bool:
+        """Queue on an idle worker, a connected one first; False if every worker is busy."""
+        idle = sorted((w for w in self.workers if not w.busy), key=lambda w: not w.connected)
+        return bool(idle) and idle[0].submit(observation, request_ns)
+
+    def poll(self) -> InferenceOutcome | None:
+        """The earliest-arrived finished outcome of any worker, if any (non-blocking)."""
+        ready = [(w, outcome) for w in self.workers if (outcome := w.peek()) is not None]
+        if not ready:
+            return None
+        worker, _ = min(ready, key=lambda item: item[1].arrival_ns)
+        return worker.poll()
+
+    def drain(self) -> None:
+        for worker in self.workers:
+            worker.drain()
+
+    def stats(self) -> ClientStats:
+        """The clients' counters summed; ``last_*`` from the connection that answered last."""
+        total = ClientStats()
+        for worker in self.workers:
+            stats = worker.client.stats
+            for name in ('connects', 'connect_failures', 'requests', 'replies', 'timeouts', 'server_errors',
+                         'disconnects'):
+                setattr(total, name, getattr(total, name) + getattr(stats, name))
+        answered = [w.client.stats for w in self.workers if w.client.stats.last_reply_s is not None]
+        latest = max(answered, key=lambda st: st.last_reply_s, default=None)
+        if latest is not None:
+            total.last_round_trip_s, total.last_infer_ms = latest.last_round_trip_s, latest.last_infer_ms
+        total.last_error = next((w.client.stats.last_error for w in self.workers if w.client.stats.last_error), '')
+        return total

@@ -21,6 +21,7 @@ uint32 steps_skipped            # async: steps of new chunks the arm had execute
 uint32 chunks                   # chunks received
 uint32 chunks_discarded         # chunks overtaken by a newer one or answering an earlier episode
 uint32 server_errors            # failed requests (timeouts, error frames, malformed replies)
+uint32 observation_errors       # observations that could not be built (e.g. an image encoding no policy takes)
 float64 latency_estimate_ms     # async: the reply time the request timing assumes, ms
 string last_hold                # why the arm last held
 

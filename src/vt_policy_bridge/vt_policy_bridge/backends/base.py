@@ -36,6 +36,8 @@ class RobotState:
     :param joint_positions: radians, same order.
     :param gripper_closure: 0 open .. 1 closed, ``None`` when the backend has no gripper reading.
     :param ee_pose: the controller's own end-effector pose if it reports one (base frame).
+    :param gripper_stamp_ns: when the gripper joint was read, if that was earlier than ``stamp_ns``
+        (a backend that reads the gripper less often than the arm); ``None``: at ``stamp_ns``.
     """
 
     stamp_ns: int
@@ -43,6 +45,7 @@ class RobotState:
     joint_positions: np.ndarray
     gripper_closure: float | None = None
     ee_pose: Pose | None = None
+    gripper_stamp_ns: int | None = None
 
     def positions(self) -> dict[str, float]:
         return dict(zip(self.joint_names, (float(v) for v in self.joint_positions), strict=True))

@@ -16,10 +16,20 @@ gripper 0 (closed) .. 850 (open) pulses. Every call's return code is checked; a 
 call raises :class:`~vt_policy_bridge.errors.BackendError` naming the call and its code, a failing
 setpoint is counted (``streamer.stats``) and reported, never raised into the control loop.
 
+Reading the state must not hold up the setpoint stream: every SDK command goes over one socket
+under the SDK's own lock, so a command read blocks the next setpoint for its round trip. The
+arm's joints and TCP pose are therefore taken from the SDK's report stream (``report_type``
+``'real'``: the controller pushes them at 100 Hz on port 30003; ``api.angles`` and
+``api.position`` are its cache, no command), trusted once it agrees with a ``get_servo_angle``
+command read (before the first report the cache holds the SDK's defaults), and replaced by that
+command read whenever the report socket is down; the gripper, whose position is a Modbus command through the controller,
+is read at most every ``gripper_read_period_s`` and reported with its own stamp.
+
 Settings: ``ip`` (required), ``mode`` (1 or 7), ``servo_rate_hz`` (200), ``gripper_speed``
 (pulses/s, 2000), ``mode7_speed_min_mm_s`` (10), ``mode7_mvacc_mm_s2`` (1000),
-``stream_thread`` (True; tests drive ``streamer.step()`` themselves with False), and
-``api_factory`` (tests pass a recording double of ``XArmAPI``).
+``report_type`` (``'real'``), ``gripper_read_period_s`` (0.1), ``stream_thread`` (True; tests
+drive ``streamer.step()`` themselves with False), and ``api_factory`` (tests pass a recording
+double of ``XArmAPI``; called with the ip and ``report_type``).
 """
 
 from __future__ import annotations
@@ -42,6 +52,7 @@ from vt_policy_bridge.backends.base import (
 )
 from vt_policy_bridge.backends.streaming import PoseInterpolator, ServoStreamer, mm_aa_to_pose, pose_to_mm_aa
 from vt_policy_bridge.errors import BackendError
+from vt_policy_bridge.rotations import rpy_to_matrix
 
 _LOG = logging.getLogger('vt.policy.xarm_sdk')
 
@@ -51,13 +62,13 @@ ONLINE_PLANNING_MODE = 7
 STOP_STATE = 4
 
 
-def _default_factory(ip: str) -> Any:
+def _default_factory(ip: str, report_type: str = 'real') -> Any:
     try:
         from xarm.wrapper import XArmAPI
     except ImportError:
         raise BackendError('xarm_sdk backend: the xArm Python SDK is not installed '
                            '(pip install xarm-python-sdk)') from None
-    return XArmAPI(ip, is_radian=True)
+    return XArmAPI(ip, is_radian=True, report_type=report_type)
 
 
 class XArmSdkBackend(RobotBackend):
@@ -74,7 +85,9 @@ class XArmSdkBackend(RobotBackend):
         if self.mode not in (SERVO_MODE, ONLINE_PLANNING_MODE):
             raise BackendError(f'xarm_sdk backend: mode {self.mode} is not 1 (servo) or 7 (online planning)')
         self.gripper_speed = float(settings.get('gripper_speed', 2000.0))
-        self._factory: Callable[[str], Any] = settings.get('api_factory') or _default_factory
+        self._factory: Callable[..., Any] = settings.get('api_factory') or _default_factory
+        self.report_type = str(settings.get('report_type', 'real'))
+        self.gripper_read_period_s = float(settings.get('gripper_read_period_s', 0.1))
         self._use_thread = bool(settings.get('stream_thread', True))
         self._speed_min = float(settings.get('mode7_speed_min_mm_s', 10.0))
         self._mvacc = float(settings.get('mode7_mvacc_mm_s2', 1000.0))
@@ -86,6 +99,11 @@ class XArmSdkBackend(RobotBackend):
                                       self._clock)
         self._last_target: Pose | None = None
         self.faults = 0
+        # the last gripper read: (closure, stamp ns, clock s)
+        self._gripper_read: tuple[float, int, float] | None = None
+        # the last command read of the arm joints, and whether the report cache has matched one
+        self._commanded_angles: list[float] | None = None
+        self._report_valid = False
 
     # --- SDK calls, each checked ------------------------------------------------------------------
     def _call(self, name: str, *args: Any, **kwargs: Any) -> Any:
@@ -113,7 +131,9 @@ class XArmSdkBackend(RobotBackend):
             return
         if not self.ip:
             raise BackendError('xarm_sdk backend: no robot ip (parameter xarm_ip)')
-        self.api = self._factory(self.ip)
+        self.api = self._factory(self.ip, self.report_type)
+        self._gripper_read = None
+        self._report_valid = False
         if not getattr(self.api, 'connected', True):
             raise BackendError(f'xarm_sdk backend: cannot connect to the xArm at {self.ip}')
         self._enable()
@@ -121,6 +141,7 @@ class XArmSdkBackend(RobotBackend):
         self._call('set_gripper_enable', True)
         self._call('set_gripper_speed', self.gripper_speed)
         _, pose = self._call('get_position_aa', is_radian=True)
+        self._read_arm_by_command()
         with self.streamer.lock:
             self.interpolator.reset(mm_aa_to_pose(pose), self._clock())
         self._connected = True
@@ -145,15 +166,56 @@ class XArmSdkBackend(RobotBackend):
 
     # --- state --------------------------------------------------------------------------------------
     def read_state(self) -> RobotState:
+        """Arm joints (and TCP pose) from the report stream, the gripper at most every period.
+
+        No command is sent for the arm while the report socket is up, so reading never delays a
+        servo setpoint; the gripper's Modbus read is one command per ``gripper_read_period_s``.
+        """
         self._require_connected()
         stamp = int(self.options.clock_ns())
-        _, angles = self._call('get_servo_angle', is_radian=True)
-        _, pulses = self._call('get_gripper_position')
-        _, pose = self._call('get_position_aa', is_radian=True)
-        arm = [float(a) for a in list(angles)[:len(self.options.arm_joints)]]
-        closure = float(np.clip((GRIPPER_OPEN_PULSES - float(pulses)) / GRIPPER_OPEN_PULSES, 0.0, 1.0))
+        arm, pose = self._read_arm()
+        closure, gripper_stamp = self._read_gripper(stamp)
         names = (*self.options.arm_joints, GRIPPER_JOINT)
-        return RobotState(stamp, names, np.array([*arm, closure * GRIPPER_CLOSED_RAD]), closure, mm_aa_to_pose(pose))
+        return RobotState(stamp, names, np.array([*arm, closure * GRIPPER_CLOSED_RAD]), closure, pose,
+                          gripper_stamp_ns=gripper_stamp)
+
+    def _read_arm(self) -> tuple[list[float], Pose | None]:
+        """Joint angles (rad) and TCP pose: the report cache when live and validated, else a command."""
+        n_arm = len(self.options.arm_joints)
+        reported = bool(getattr(getattr(self.api, 'arm', None), 'reported', False))
+        if not reported:
+            self._report_valid = False
+        else:
+            arm = [float(a) for a in list(self.api.angles)[:n_arm]]
+            if not self._report_valid and self._commanded_angles is not None and len(arm) == n_arm:
+                # before its first report the SDK's cache holds defaults: trust it once it agrees
+                self._report_valid = bool(np.allclose(arm, self._commanded_angles, atol=0.01))
+            if self._report_valid:
+                self._check_angles(arm)
+                position = [float(v) for v in list(self.api.position)[:6]]
+                return arm, Pose(np.array(position[:3]) / 1000.0, rpy_to_matrix(np.array(position[3:6])))
+        return self._read_arm_by_command(), None
+
+    def _read_arm_by_command(self) -> list[float]:
+        _, angles = self._call('get_servo_angle', is_radian=True)
+        arm = [float(a) for a in list(angles)[:len(self.options.arm_joints)]]
+        self._check_angles(arm)
+        self._commanded_angles = arm
+        return arm
+
+    def _check_angles(self, arm: list[float]) -> None:
+        if len(arm) != len(self.options.arm_joints) or not all(np.isfinite(arm)):
+            raise BackendError(f'xarm_sdk backend: joint angles {arm} for {len(self.options.arm_joints)} arm joints')
+
+    def _read_gripper(self, stamp_ns: int) -> tuple[float, int]:
+        """(closure, stamp) of the gripper, read anew when the last read is a period old."""
+        now = self._clock()
+        last = self._gripper_read
+        if last is None or now - last[2] >= self.gripper_read_period_s:
+            _, pulses = self._call('get_gripper_position')
+            closure = float(np.clip((GRIPPER_OPEN_PULSES - float(pulses)) / GRIPPER_OPEN_PULSES, 0.0, 1.0))
+            last = self._gripper_read = (closure, stamp_ns, now)
+        return last[0], last[1]
 
     # --- commands -----------------------------------------------------------------------------------
     def send_pose_target(self, pose: Pose) -> None:

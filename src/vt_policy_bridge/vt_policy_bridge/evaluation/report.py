@@ -1,7 +1,7 @@
 """Aggregate recorded trials into the paper's table form (Table: real-world evaluation).
 
-Every scored trial is one ``/vt/eval/trial`` record (JSON in a ``std_msgs/String``) in an
-episode's MCAP. Per condition and task: successes / trials for each sub-stage, the per-task mean
+Every scored trial is one ``/vt/eval/trial`` record (``vt_msgs/TrialResult``) in an episode's
+MCAP. Per condition and task: successes / trials for each sub-stage, the per-task mean
 (sub-stage success rates averaged within the task), and the macro-averaged difference against a
 baseline condition: the per-task means' differences averaged over the tasks both conditions were
 evaluated on, in percentage points (the paper's "+30.3 pp" of Multi-arrows over Baseline).
@@ -11,13 +11,15 @@ A collision counts every stage of its trial as failed; unscored trials are left 
 from __future__ import annotations
 
 import dataclasses
-import json
 import logging
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from vt_msgs_py.errors import BagError
+from vt_policy_bridge.messages import TRIAL_RESULT
 from vt_policy_bridge.recorder import TRIAL_TOPIC
 from vt_policy_bridge.tasks import load_tasks
 
@@ -39,17 +41,20 @@ class TrialRecord:
     source: str = ''
 
     @classmethod
-    def from_json(cls, doc: dict[str, Any], source: str) -> TrialRecord:
-        try:
-            stages = tuple(str(s) for s in doc['stages'])
-            success = {str(k): bool(v) for k, v in doc['stage_success'].items()}
-            collision = bool(doc.get('collision', False))
-            if collision:
-                success = dict.fromkeys(stages, False)
-            return cls(str(doc['episode_id']), str(doc['task']), str(doc['condition']), int(doc.get('trial', -1)),
-                       stages, success, collision, bool(doc.get('scored', True)), source)
-        except (KeyError, TypeError, ValueError, AttributeError) as exc:
-            raise BagError(f'{source}: {TRIAL_TOPIC}: malformed trial record ({type(exc).__name__}: {exc})') from None
+    def from_message(cls, msg: Any, source: str) -> TrialRecord:
+        """From a ``vt_msgs/TrialResult`` (attribute access only, so rclpy objects work too).
+
+        :raises BagError: when the stage successes do not match the stages (one per stage).
+        """
+        stages = tuple(str(s) for s in msg.stages)
+        flags = [bool(v) for v in np.asarray(msg.stage_success).reshape(-1)]
+        if len(flags) != len(stages):
+            raise BagError(f'{source}: {TRIAL_TOPIC}: trial {msg.episode_id!r} has {len(flags)} stage results for '
+                           f'{len(stages)} stages {list(stages)}')
+        collision = bool(msg.collision)
+        success = dict.fromkeys(stages, False) if collision else dict(zip(stages, flags, strict=True))
+        return cls(str(msg.episode_id), str(msg.task), str(msg.condition), int(msg.trial), stages, success, collision,
+                   bool(msg.scored), source)
 
 
 def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
@@ -80,12 +85,10 @@ def load_trials(paths: Iterable[str | Path],
     by_id: dict[str, TrialRecord] = {}
     for bag in wrap(find_recordings(paths)):
         for message in open_bag(bag, topics=[TRIAL_TOPIC]):
-            text = message.decode().data
-            try:
-                doc = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise BagError(f'{bag}: {TRIAL_TOPIC} at {message.log_time_ns} ns is not JSON: {exc}') from None
-            record = TrialRecord.from_json(doc, str(bag))
+            if message.msgtype != TRIAL_RESULT:
+                raise BagError(f'{bag}: {TRIAL_TOPIC} at {message.log_time_ns} ns is a {message.msgtype}, '
+                               f'not a {TRIAL_RESULT}')
+            record = TrialRecord.from_message(message.decode(), str(bag))
             by_id[record.episode_id] = record
     scored = [r for r in by_id.values() if r.scored]
     return scored, len(by_id) - len(scored)

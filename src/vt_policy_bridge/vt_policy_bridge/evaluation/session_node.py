@@ -25,8 +25,9 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from vt_msgs_py.errors import ConfigError
 from vt_msgs_py.typestore import new_message
-from vt_policy_bridge.messages import read_json
+from vt_policy_bridge.messages import BRIDGE_STATUS
 from vt_policy_bridge.tasks import load_tasks
 from vt_runtime.context import RELIABLE, NodeContext
 from vt_runtime.params import declare_params, param
@@ -62,7 +63,10 @@ class EvalSessionNode:
     def __init__(self, ctx: NodeContext, keys: TextIO | None = None, out: TextIO | None = None) -> None:
         self.ctx = ctx
         self.p = declare_params(ctx, Params)
-        self.task = load_tasks(self.p.tasks_file or None)[self.p.task]
+        tasks = load_tasks(self.p.tasks_file or None)
+        if self.p.task not in tasks:
+            raise ConfigError('eval_session parameters', 'task', f'{self.p.task!r} is not one of {", ".join(tasks)}')
+        self.task = tasks[self.p.task]
         self.out = out or sys.stdout
         self.phase = Phase.READY
         self.trial = self.p.first_trial
@@ -72,7 +76,7 @@ class EvalSessionNode:
         self._start = ctx.create_client('vt_msgs/srv/StartEpisode', '/vt/policy/start_episode')
         self._score = ctx.create_client('vt_msgs/srv/ScoreTrial', '/vt/policy/score_trial')
         self._collision = ctx.create_client('std_srvs/srv/Trigger', '/vt/policy/collision')
-        ctx.create_subscription('std_msgs/msg/String', '/vt/policy/status', self._on_status, RELIABLE)
+        ctx.create_subscription(BRIDGE_STATUS, '/vt/policy/status', self._on_status, RELIABLE)
         self._keys = keys if keys is not None else (open(self.p.input) if self.p.input else sys.stdin)  # noqa: SIM115
         self._reader = threading.Thread(target=self._read_keys, name='vt-eval-keys', daemon=True)
         self._reader.start()
@@ -138,9 +142,8 @@ class EvalSessionNode:
     def _on_status(self, msg: Any) -> None:
         if self.phase is not Phase.RUNNING:
             return
-        episode = read_json(msg).get('episode') or {}
-        if episode.get('episode_id') == self.episode_id and episode.get('state') not in ('zeroing', 'running'):
-            self._say(f'{self.episode_id} ended: {episode.get("state")} ({episode.get("reason")})')
+        if msg.episode_id == self.episode_id and msg.state not in ('zeroing', 'running'):
+            self._say(f'{self.episode_id} ended: {msg.state} ({msg.end_reason})')
             self.phase = Phase.SCORING
             self.answers = []
             self._ask_stage()

@@ -106,6 +106,7 @@ class ClientStats:
     last_error: str = ''
     last_round_trip_s: float | None = None
     last_infer_ms: float | None = None
+    last_reply_s: float | None = None  # the client's clock when the last reply came
 
 
 class PolicyClient:
@@ -247,6 +248,7 @@ class PolicyClient:
         self.stats.replies += 1
         self.stats.last_round_trip_s = round_trip
         self.stats.last_infer_ms = timing.infer_ms
+        self.stats.last_reply_s = start + round_trip
         return InferenceResult(outputs, round_trip, timing, index)
 
     def __enter__(self) -> PolicyClient:

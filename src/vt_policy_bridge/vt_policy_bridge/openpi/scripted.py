@@ -65,6 +65,13 @@ def scripted_policy(observation: dict[str, Any], request_index: int) -> dict[str
     return {'actions': scripted_chunk(request_index)}
 
 
-def scripted_server(host: str = '127.0.0.1', port: int = 0, latency_ms: float = 0.0) -> PolicyServer:
-    """A (not yet started) :class:`PolicyServer` answering with the script."""
-    return PolicyServer(scripted_policy, host=host, port=port, metadata=METADATA, latency_s=latency_ms / 1000.0)
+def scripted_server(host: str = '127.0.0.1', port: int = 0, latency_ms: float = 0.0,
+                    serial: bool = False) -> PolicyServer:
+    """A (not yet started) :class:`PolicyServer` answering with the script.
+
+    :param latency_ms: delay before every reply, milliseconds.
+    :param serial: compute one request at a time across connections, as openpi's server does
+        (default: connections in parallel, like replicas).
+    """
+    return PolicyServer(scripted_policy, host=host, port=port, metadata=METADATA, latency_s=latency_ms / 1000.0,
+                        serial=serial)

@@ -7,8 +7,12 @@ request cycle) and answers with one binary frame; if the policy raises, it sends
 as a text frame and closes with code 1011 (internal error), as openpi does. A ``GET /healthz``
 gets ``200 OK``.
 
-Each connection runs in its own thread (``websockets.sync.server``), and an artificial latency
-is waited on an event, so :meth:`PolicyServer.stop` returns promptly even mid-request.
+Each connection runs in its own thread (``websockets.sync.server``), so by default requests on
+different connections are computed in parallel (as replicas of a model would be); with
+``serial=True`` one request is computed at a time across all connections, as openpi's server
+does (its asyncio handler calls the policy synchronously, so the event loop, and with it every
+other connection, waits). An artificial latency is waited on an event, so
+:meth:`PolicyServer.stop` returns promptly even mid-request.
 """
 
 from __future__ import annotations
@@ -43,10 +47,11 @@ class PolicyServer:
     :param port: TCP port; 0 picks a free one (read :attr:`port` after :meth:`start`).
     :param metadata: the map sent first on every connection.
     :param latency_s: extra delay before each reply, seconds (inside ``infer_ms``, as a slow model).
+    :param serial: compute one request at a time across all connections (openpi's behaviour).
     """
 
     def __init__(self, policy: PolicyFunction, host: str = '127.0.0.1', port: int = 0,
-                 metadata: dict[str, Any] | None = None, latency_s: float = 0.0) -> None:
+                 metadata: dict[str, Any] | None = None, latency_s: float = 0.0, serial: bool = False) -> None:
         self._policy = policy
         self._host = host
         self._requested_port = port
@@ -56,6 +61,7 @@ class PolicyServer:
         self._thread: threading.Thread | None = None
         self._stopping = threading.Event()
         self._lock = threading.Lock()
+        self._compute_lock = threading.Lock() if serial else None
         self.connections = 0
         self.requests = 0
 
@@ -127,11 +133,10 @@ class PolicyServer:
                 if isinstance(frame, str):
                     raise ProtocolError('expected a binary msgpack frame, got text')
                 observation = unpack_map(frame, 'observation')
-                infer_start = time.monotonic()
-                if self.latency_s > 0 and self._stopping.wait(self.latency_s):
+                answer = self._compute(observation, index)
+                if answer is None:
                     return
-                outputs = dict(self._policy(observation, index))
-                infer_s = time.monotonic() - infer_start
+                outputs, infer_s = answer
                 timing: dict[str, float] = {'infer_ms': infer_s * 1000.0}
                 if previous_total is not None:
                     timing['prev_total_ms'] = previous_total * 1000.0
@@ -152,6 +157,22 @@ class PolicyServer:
                 except ConnectionClosed:
                     _LOG.debug('client left before the error frame was sent')
                 return
+
+    def _compute(self, observation: dict[str, Any], index: int) -> tuple[dict[str, Any], float] | None:
+        """The policy's answer after the artificial latency and its compute time in seconds (a
+        serial server's queueing excluded, as openpi's ``infer_ms`` excludes it); None when the
+        server stops meanwhile."""
+        if self._compute_lock is None:
+            return self._policy_answer(observation, index)
+        with self._compute_lock:
+            return self._policy_answer(observation, index)
+
+    def _policy_answer(self, observation: dict[str, Any], index: int) -> tuple[dict[str, Any], float] | None:
+        start = time.monotonic()
+        if self.latency_s > 0 and self._stopping.wait(self.latency_s):
+            return None
+        outputs = dict(self._policy(observation, index))
+        return outputs, time.monotonic() - start
 
 
 def _health_check(connection: ServerConnection, request: Request) -> Response | None:

@@ -27,7 +27,7 @@ action:
   kind: joint_velocity
   horizon: 15
   dim: 8
-  steps_per_chunk: 8          # open_loop_horizon of openpi's DROID example
+  steps_per_chunk: 8          # open_loop_horizon of openpi's DROID example (executed at most, both modes)
   max_joint_delta_rad: 0.2    # DROID's RobotIKSolver: delta = v / max(1, max|v|) * 0.2 rad per step
   fields:
     - {name: v1, unit: '1', meaning: normalized joint velocity}

@@ -32,7 +32,7 @@ action:
   kind: ee_delta
   horizon: 10
   dim: 7
-  steps_per_chunk: 10         # executed per chunk in synchronous mode
+  steps_per_chunk: 10         # executed per chunk at most, sync and async
   fields:
     - {name: dx, unit: m, meaning: world-frame translation of the end effector this step}
     - {name: dy, unit: m, meaning: world-frame translation of the end effector this step}
