@@ -3,7 +3,7 @@
 <package format="3">
   <name>vt_msgs</name>
   <version>0.1.0</version>
-  <description>Visible Touch interfaces: per-taxel tactile readings (TaxelArray).</description>
+  <description>Visible Touch interfaces: per-taxel tactile readings (TaxelArray), the policy bridge's status, interventions, episodes, chunks and trials, and its episode services.</description>
   <maintainer email="maintainers@visible-touch.dev">Visible Touch maintainers</maintainer>
   <license>Apache-2.0</license>
 
