@@ -5,8 +5,9 @@ interpolation at the image stamp), FK, the sensor-to-camera chain and projection
 blending (multi_arrows, 2 pads x 9 taxels, the paper's rig file). Each frame starts from a fresh
 copy of the camera image (not timed), as a real frame arrives in new memory. The naive approach
 does the same sync, FK, projection and the same primitives, but draws them on a full-frame copy
-and ``cv2.addWeighted``-s the whole frame. Both run in one process, one after the other, each
-with its own engine over the same input sequence.
+and ``cv2.addWeighted``-s the whole frame. Both run in one process, in alternating blocks of 100
+frames (each in its steady state; load on a shared machine drifts over both alike), each with its
+own engine over the same input sequence.
 
 Targets (issue 4): 640x480 median <= 250 us and <= 0.4 x naive; 224x224 median <= 150 us.
 
@@ -72,28 +73,45 @@ def feed(engines: list[OverlayEngine], i: int, rng: np.random.Generator) -> int:
     return t
 
 
-def run(size: tuple[int, int], frames: int, naive: bool) -> np.ndarray:
-    """Per-frame times (us) of one approach over ``frames`` frames, each from a fresh image copy."""
+#: frames per block; the approaches alternate block by block, the first WARMUP frames of a block are dropped.
+BLOCK = 100
+WARMUP = 10
+
+
+def run(size: tuple[int, int], frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame times (us) of ours and of the naive approach, in alternating blocks of frames.
+
+    Each approach runs in its own steady state (a block of consecutive frames, its first
+    :data:`WARMUP` dropped), and the blocks alternate, so that load from other processes on a
+    shared machine drifts over both alike. Both engines get the same inputs; every frame starts
+    from a fresh copy of the image (untimed), as a real frame arrives in new memory.
+    """
     rig = load_rig(RIG)
-    engine = OverlayEngine(rig, RobotModel.from_file(rig.robot.urdf))
+    engines = [OverlayEngine(rig, RobotModel.from_file(rig.robot.urdf)) for _ in range(2)]
     rng = np.random.default_rng(0)
     width, height = size
     base = cv2.GaussianBlur(rng.integers(0, 255, (height, width, 3), dtype=np.uint8), (0, 0), 3)
     frame = np.empty_like(base)
-    times = []
-    for i in range(frames):
-        t = feed([engine], i, rng)
-        np.copyto(frame, base)
-        t0 = time.perf_counter()
-        if naive:
-            naive_render(engine, 'external', frame, 'rgb8', t)
-        else:
-            status = engine.render('external', frame, 'rgb8', t, 'multi_arrows')
-        t1 = time.perf_counter()
-        if not naive and (not status.drawn or status.markers_only):
-            raise RuntimeError(f'benchmark frame not fully drawn: {status}')
-        times.append(t1 - t0)
-    return np.array(times[frames // 10 :]) * 1e6
+    times: list[list[float]] = [[], []]
+    i = 0
+    for block in range(2 * max(1, frames // (BLOCK - WARMUP))):
+        which = block % 2
+        for k in range(BLOCK):
+            t = feed(engines, i, rng)  # both engines see every input, in order
+            i += 1
+            np.copyto(frame, base)
+            t0 = time.perf_counter()
+            if which == 1:
+                naive_render(engines[1], 'external', frame, 'rgb8', t)
+            else:
+                status = engines[0].render('external', frame, 'rgb8', t, 'multi_arrows')
+            t1 = time.perf_counter()
+            if which == 0 and (not status.drawn or status.markers_only):
+                raise RuntimeError(f'benchmark frame not fully drawn: {status}')
+            if k >= WARMUP:
+                times[which].append(t1 - t0)
+    ours, naive = (np.array(ts) * 1e6 for ts in times)
+    return ours, naive
 
 
 def say(line: str) -> None:
@@ -103,7 +121,7 @@ def say(line: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--frames', type=int, default=3000, help='frames per resolution (10%% warm-up discarded)')
+    parser.add_argument('--frames', type=int, default=3000, help='timed frames per approach and resolution')
     args = parser.parse_args()
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -111,7 +129,7 @@ def main() -> None:
     targets = {(640, 480): 250.0, (224, 224): 150.0}
     say(f'overlay per-frame cost, multi_arrows, 2 pads x 9 taxels, one core, {args.frames} frames')
     for size, target in targets.items():
-        ours, naive = run(size, args.frames, naive=False), run(size, args.frames, naive=True)
+        ours, naive = run(size, args.frames)
         mo, mn = float(np.median(ours)), float(np.median(naive))
         say(
             f'{size[0]}x{size[1]}: ours median {mo:7.1f} us (p99 {np.percentile(ours, 99):7.1f}) | '

@@ -11,8 +11,12 @@ recorder writes them). Three ways to process it, each writing a new bag with the
   the frame, build and serialize a new Image message, copy the rest.
 
 The marginal cost per frame is (time for 2N frames - time for N frames) / N, so start-up
-(imports, URDF, first chunk) cancels out. Times are this process's CPU time (best of
-``--repeats``), so other processes on a shared machine do not count. Targets (issue 4): ours <= 1.5 x copy and <= 0.7 x naive.
+(imports, URDF, first chunk) cancels out. Times are this process's CPU time, in ``--repeats``
+rounds that run all three one after the other (so that load on a shared machine hits all
+alike); the medians over rounds are printed. The process keeps freed frame-sized buffers
+(:func:`vt_overlay.replay_runner.steady_allocator`, as ``vt-overlay replay`` does): otherwise
+page faults add 10-30 % and most of the spread, differently for each approach. Targets
+(issue 4): ours <= 1.5 x copy and <= 0.7 x naive.
 
     .venv/bin/python benchmarks/bench_overlay_replay.py [--frames 150]
 """
@@ -45,6 +49,7 @@ from vt_overlay.kinematics import RobotModel
 from vt_overlay.overlay_engine import OverlayEngine
 from vt_overlay.renderers import RENDERERS
 from vt_overlay.replay import ReplayJob, replay_job
+from vt_overlay.replay_runner import steady_allocator
 from vt_overlay.rig import load_rig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -121,21 +126,19 @@ def naive(src: Path, dst: Path) -> None:
                 bag.write(overlay, numpy_to_image(frame, 'rgb8', stamp, decoded.header.frame_id), msg.log_time_ns)
 
 
-def timed(fn, src: Path, work: Path, repeats: int) -> float:
-    best = float('inf')
-    for r in range(repeats):
-        dst = work / f'{fn.__name__}_{src.name}_{r}'
-        t0 = time.process_time()
-        fn(src, dst)
-        best = min(best, time.process_time() - t0)
-        shutil.rmtree(dst)
-    return best
+def timed(fn, src: Path, dst: Path) -> float:
+    """CPU time (s) of this process for one run of ``fn`` (the output is removed afterwards)."""
+    t0 = time.process_time()
+    fn(src, dst)
+    elapsed = time.process_time() - t0
+    shutil.rmtree(dst)
+    return elapsed
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--frames', type=int, default=150, help='frames of the short recording (the long one has twice as many)')
-    parser.add_argument('--repeats', type=int, default=3, help='runs per measurement; the fastest counts')
+    parser.add_argument('--repeats', type=int, default=5, help='rounds; each round runs all three on both recordings')
     parser.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'),
                         help='chunk compression of the recording and of all three outputs (default zstd, as recorded)')
     args = parser.parse_args()
@@ -144,6 +147,7 @@ def main() -> None:
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     cv2.setNumThreads(1)
+    steady = steady_allocator()  # as vt-overlay replay does; for all three alike
     shm = Path('/dev/shm')
     work = Path(tempfile.mkdtemp(prefix='overlay-replay-bench-', dir=shm if shm.is_dir() else None))
     try:
@@ -151,16 +155,26 @@ def main() -> None:
         make_recording(short, args.frames)
         make_recording(long, 2 * args.frames)
         ours(short, work / 'warm')  # imports, caches
-        results = {}
-        for fn in (copy, ours, naive):
-            results[fn.__name__] = (timed(fn, long, work, args.repeats) - timed(fn, short, work, args.repeats)) / args.frames * 1e3
+        shutil.rmtree(work / 'warm')
+        marginal: dict[str, list[float]] = {'copy': [], 'ours': [], 'naive': []}
+        for r in range(args.repeats):  # interleaved, so that load from other processes hits all three alike
+            for fn in (copy, ours, naive):
+                t_long = timed(fn, long, work / f'{fn.__name__}_long_{r}')
+                t_short = timed(fn, short, work / f'{fn.__name__}_short_{r}')
+                marginal[fn.__name__].append((t_long - t_short) / args.frames * 1e3)
+        med = {name: float(np.median(values)) for name, values in marginal.items()}
+        ratio_copy = float(np.median(np.divide(marginal['ours'], marginal['copy'])))
+        ratio_naive = float(np.median(np.divide(marginal['ours'], marginal['naive'])))
         out = sys.stdout
         out.write(f'replay marginal cost per 640x480 frame (multi_arrows, {args.frames} vs {2 * args.frames} frames,'
-                  f' {COMPRESSION} outputs, CPU time, {work}):\n')
-        for name, ms in results.items():
-            out.write(f'  {name:6s} {ms:7.3f} ms/frame\n')
-        out.write(f'  ours / copy  = {results["ours"] / results["copy"]:.2f} (target <= 1.5)\n')
-        out.write(f'  ours / naive = {results["ours"] / results["naive"]:.2f} (target <= 0.7)\n')
+                  f' {COMPRESSION} outputs, CPU time, {args.repeats} interleaved rounds, steady allocator: {steady},'
+                  f' {work}):\n')
+        for name, ms in med.items():
+            spread = ', '.join(f'{v:.2f}' for v in marginal[name])
+            out.write(f'  {name:6s} median {ms:7.3f} ms/frame  (rounds: {spread})\n')
+        out.write(f'  ours / copy  = {ratio_copy:.2f} (median of rounds; target <= 1.5)\n')
+        out.write(f'  ours / naive = {ratio_naive:.2f} (median of rounds; target <= 0.7)\n')
+        out.write(f'  beyond the copy: ours {med["ours"] - med["copy"]:.3f} ms, naive {med["naive"] - med["copy"]:.3f} ms per frame\n')
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

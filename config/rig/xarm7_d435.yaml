@@ -48,12 +48,14 @@ cameras:
       D: [0.0, 0.0, 0.0, 0.0, 0.0]
       distortion_model: plumb_bob
     parent: link_base                   # static: calibrated once
-    # About 1 m in front of the robot (+x) and 35 degrees to its left (+y), 0.55 m up, looking at
-    # the fingertips at q_ready = [0, -0.3, 0, 0.6, 0, 0.9, 0] (link_tcp at (0.356, 0, 0.141) in
-    # link_base) from off the fingers' closing plane, so both pad grids are seen in perspective
-    # rather than edge-on; image down = -z of the base. Optical frame: z forward, x right, y down.
-    xyz: [1.15, 0.55, 0.55]
-    rpy: [-1.9456184216732115, 0.0, 2.1766029076280313]
+    # 0.62 m from the pads, in front of the robot (+x) and 35 degrees to its left (+y), 22 degrees
+    # above them, looking at the fingertips at q_ready = [0, -0.3, 0, 0.6, 0, 0.9, 0] (link_tcp at
+    # (0.356, 0, 0.141) in link_base) from off the fingers' closing plane, so that both pad grids are
+    # seen in perspective rather than edge-on (neighbouring taxels about 6 px apart at 640x480); aimed
+    # 7 cm above the pads so that they land on the fingertips of data/sample's drawn gripper
+    # (image rows 290-310). Image down = -z of the base. Optical frame: z forward, x right, y down.
+    xyz: [0.826, 0.3285, 0.3901]
+    rpy: [-1.8521175782, 0.0, 2.1807963268]
   - name: wrist
     image_topic: /camera/wrist/color/image_raw/compressed
     info_topic: /camera/wrist/color/camera_info
@@ -63,10 +65,14 @@ cameras:
     xyz: [0.075, 0.0, 0.015]
     rpy: [-0.5779019369622456, 0.0, 1.5707963267948966]
 
+# lambda: `vt-overlay tune-lambda data/sample --rig config/rig/xarm7_d435.yaml --pixels 40` proposes
+# 0.040 from the external camera (pads at 0.62 m; 0.015 from the wrist camera, whose pads are at 0.16 m).
+# One scalar per sensor source (paper, Section 3.1): the external camera's value, so that typical contact
+# draws a 40 px arrow there; the wrist camera then draws it about 2.5 times longer.
 overlay:
   variant: avg_arrow
   sigma: 1.0
-  lambda: 0.02          # metres of arrow per unit normalized reading (tune: vt-overlay tune-lambda)
+  lambda: 0.04          # metres of arrow per unit normalized reading; see the note below
   alpha: 0.8
   threshold: 0.05
   binbars: {x: 0.05, y: 0.95, width: 0.03, height: 0.3}

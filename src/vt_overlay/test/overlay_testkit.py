@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from vt_msgs_py.convert import TaxelFrame
+from vt_msgs_py.testing import shared_data
 from vt_overlay.geometry import rpy_matrix
 from vt_overlay.kinematics import RobotModel
 from vt_overlay.overlay_engine import OverlayEngine
@@ -25,9 +26,9 @@ REPO = Path(__file__).resolve().parents[3]
 RIG = REPO / 'config' / 'rig' / 'xarm7_d435.yaml'
 URDF = REPO / 'config' / 'urdf' / 'xarm7_vt.urdf'
 SAMPLE = REPO / 'data' / 'sample'
-SHARED = REPO.parent / 'shared' / 'data'
-XARM_URDF = SHARED / 'xarm7' / 'xarm7_gripper.urdf'
-JOINTS_JSON = SHARED / 'xarm7' / 'joints.json'
+#: third-party data is read in place through vt_msgs_py.testing (fails loudly when absent, never skips)
+XARM_URDF = shared_data('xarm7/xarm7_gripper.urdf')
+JOINTS_JSON = shared_data('xarm7/joints.json')
 
 BENCH_URDF = textwrap.dedent('''\
     <?xml version="1.0"?>

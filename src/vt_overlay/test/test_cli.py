@@ -5,10 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import cv2
+import numpy as np
 import pytest
 from overlay_testkit import RIG, SAMPLE, URDF
 
 from vt_overlay.cli import main
+from vt_overlay.cli.check_rig import PANE, TILE_HEIGHT
+from vt_overlay.contact_sheet import GAP
+from vt_overlay.preview import THUMB_WIDTH, ZOOM_SIDE
 
 
 def test_replay_one_input_one_variant_writes_out_itself(tmp_path: Path, capsys) -> None:
@@ -20,7 +24,7 @@ def test_replay_one_input_one_variant_writes_out_itself(tmp_path: Path, capsys) 
     text = capsys.readouterr().out
     assert '90 frames rendered: 90 drawn' in text and 'preview:' in text
     sheet = cv2.imread(str(tmp_path / 'p.png'))
-    assert sheet is not None and sheet.shape[1] == 4 * 320
+    assert sheet is not None and sheet.shape[1] == 4 * (THUMB_WIDTH + GAP + ZOOM_SIDE) + 3 * GAP  # 4 samples + zooms
 
 
 def test_replay_bad_arguments(tmp_path: Path, capsys) -> None:
@@ -36,14 +40,21 @@ def test_check_rig_on_the_sample(tmp_path: Path, capsys) -> None:
     png = tmp_path / 'rig.png'
     assert main(['check-rig', str(SAMPLE), '--rig', str(RIG), '-o', str(png)]) == 0
     img = cv2.imread(str(png))
-    assert img is not None and img.shape[0] == 480
+    assert img is not None and img.shape[0] == 2 * TILE_HEIGHT + 6  # one row per camera
+    # beside the external frame (640 px), one zoom per pad: the left one shows the left pad's colour
+    # (BGR 255, 200, 0) over many pixels (taxel markers, index digits), the right one the right pad's
+    left_zoom, right_zoom = img[:PANE, 646 : 646 + PANE].astype(int), img[PANE : 2 * PANE, 646 : 646 + PANE].astype(int)
+    assert (np.abs(left_zoom - (255, 200, 0)).sum(axis=2) < 60).sum() > 100
+    assert (np.abs(right_zoom - (160, 0, 255)).sum(axis=2) < 60).sum() > 100
     assert 'external, wrist (0 problem(s))' in capsys.readouterr().out
 
 
 def test_check_rig_reports_pads_outside_the_image(tmp_path: Path, capsys) -> None:
     rig = tmp_path / 'rig.yaml'
     text = RIG.read_text().replace('../urdf/xarm7_vt.urdf', str(URDF))
-    rig.write_text(text.replace('xyz: [1.15, 0.55, 0.55]', 'xyz: [1.15, -2.0, 0.55]'))  # camera moved away, still aimed the old way
+    external = 'xyz: [0.826, 0.3285, 0.3901]'
+    assert external in text  # the external camera's mount in the repo rig
+    rig.write_text(text.replace(external, 'xyz: [0.826, -2.0, 0.3901]'))  # camera moved away, still aimed the old way
     assert main(['check-rig', str(SAMPLE), '--rig', str(rig), '-o', str(tmp_path / 'x.png')]) == 3
     assert "camera 'external': pad 'left': taxels" in capsys.readouterr().err
 

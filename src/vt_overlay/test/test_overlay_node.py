@@ -114,8 +114,21 @@ def test_runtime_parameter_changes(bench_rig) -> None:
     g.feed(200 * MS, taxels=1.0)
     bars = image_to_numpy(g.out[FRONT_OUT][-1])
     assert (bars[400:450, 30:50] != 60).any() and not (arrows[400:450, 30:50] != 60).any()
-    assert ctx.set_parameters({'lambda_': 0.05, 'sigma': 2.0}).successful
+    assert ctx.set_parameters({'variant': 'multi_arrows'}).successful
+    g.feed(300 * MS, taxels=1.0)
+    short = image_to_numpy(g.out[FRONT_OUT][-1]).copy()
+    assert ctx.set_parameters({'lambda_': 0.05}).successful
+    g.feed(400 * MS, taxels=1.0)
+    long = image_to_numpy(g.out[FRONT_OUT][-1]).copy()
+    assert ctx.set_parameters({'sigma': 2.0}).successful
+    g.feed(500 * MS, taxels=1.0)
+    spread = image_to_numpy(g.out[FRONT_OUT][-1])
     assert (g.node.engine.settings.lambda_, g.node.engine.settings.sigma) == (0.05, 2.0)
+    drawn = [int((img != 60).any(axis=2).sum()) for img in (short, long, spread)]
+    rows = [np.ptp(np.flatnonzero((img != 60).any(axis=(1, 2)))) for img in (long, spread)]
+    assert drawn[1] > drawn[0] * 1.2  # lambda 2.5x: longer arrows (horizontal in this view)
+    assert rows[1] > 1.5 * rows[0]  # sigma 2: the taxel grids (vertical here) twice as tall
+    assert ctx.set_parameters({'variant': 'binbars'}).successful
     assert not ctx.set_parameters({'variant': 'arrows'}).successful
     assert not ctx.set_parameters({'alpha': 2.0}).successful
     assert not ctx.set_parameters({'rig': 'other.yaml'}).successful  # read-only

@@ -9,6 +9,7 @@ from overlay_testkit import GRID, PAD_ROTATION, bench_rig_text, engine_for, proj
 
 from vt_overlay.canvas import Style, draw_op, encode_color
 from vt_overlay.renderers import RENDERERS
+from vt_overlay.renderers.base import MIN_MARKER_PX
 from vt_overlay.renderers.binbars import bar_boxes
 from vt_overlay.renderers.tac_view import TacView, z_color
 
@@ -196,3 +197,80 @@ def test_tac_view_colours_by_normalized_z() -> None:
     grey = tac.render(None)
     u, v = tac.centres[4]
     assert np.abs(grey[int(v), int(u)].astype(int) - 110).max() < 10
+
+
+def test_avg_arrow_draws_the_pad_mean_from_the_centre_with_a_dark_rim(bench_rig) -> None:
+    reading = np.zeros((2, 9, 3))
+    reading[0, :, 1] = np.linspace(0.0, 1.0, 9)  # mean 0.5 along pad y = base +y = -u: 0.01 m, 10 px to the left
+    engine = engine_for(bench_rig, reading=reading)
+    img, status = render(engine, 'avg_arrow')
+    view, _ = engine.frame_view('front', 640, 480, 0)
+    centre, tip = view.centre_uv[0], view.centre_tip_uv[0]
+    assert status.drawn and tip[0] < centre[0] - 9 and abs(tip[1] - centre[1]) < 1e-6
+    shaft = (0.6 * centre + 0.4 * tip).round().astype(int)  # between the markers, before the head
+    assert np.abs(img[shaft[1], shaft[0]].astype(int) - LEFT).sum() < 60
+    for side in (-3, 3):  # beside the 2 px shaft: the dark outline, then the untouched frame
+        assert img[shaft[1] + side, shaft[0]].max() < BG * 0.75
+        assert (img[shaft[1] + 2 * side, shaft[0]] == BG).all()
+    # the right pad reads zero: around it, exactly what position_only draws (markers, no arrow)
+    markers, _ = render(engine, 'position_only')
+    u, v = view.centre_uv[1].round().astype(int)
+    assert (img[v - 30 : v + 30, u - 30 : u + 30] == markers[v - 30 : v + 30, u - 30 : u + 30]).all()
+
+
+def test_glyph_vertices_match_the_per_taxel_formulas() -> None:
+    from vt_overlay.canvas import ONE, unit_ring
+    from vt_overlay.renderers.glyphs import markers_and_arrows
+
+    rng = np.random.default_rng(5)
+    tails = rng.uniform(50, 400, (2, 9, 2))
+    tips = tails + rng.normal(0, 15, tails.shape)
+    tips[0, 0] = tails[0, 0]  # a zero reading: the arrow collapses onto its tail
+    head = 6.0
+    glyphs = markers_and_arrows(np.concatenate([tails, tips], axis=-1), np.array([2.5, 1.0]), head)
+    for p, radius in ((0, 2.5), (1, 1.0)):
+        for i in range(9):
+            t, q = tails[p, i], tips[p, i]
+            disc = t + radius * unit_ring(glyphs.discs.shape[2])
+            np.testing.assert_allclose(glyphs.discs[p, i] / ONE, disc, atol=1 / ONE)
+            d = q - t
+            length = np.hypot(*d)
+            back = d * min(0.4, head / length) if length else np.zeros(2)
+            perp = np.array([-back[1], back[0]])
+            want = [t, q, q - back + 0.5 * perp, q - back - 0.5 * perp, q]  # tip, then both wings
+            np.testing.assert_allclose(glyphs.arrows[p, i] / ONE, want, atol=1 / ONE)
+
+
+def test_markers_closer_than_a_pixel_gap_but_not_overlapping_fill_in_one_call(write_rig) -> None:
+    """Taxels 2.1 px apart get the smallest markers (0.75 px), 0.6 px apart: one fillPoly, nothing cancelled."""
+    sensor = bench_rig_text().split('cameras:')[0].split('sensor:')[1].replace('pitch: 0.01', 'pitch: 0.0021')
+    engine = engine_for(write_rig(sensor='sensor:' + sensor), reading=np.zeros((2, 9, 3)))
+    view, _ = engine.frame_view('front', 640, 480, 0)
+    radii = view.marker_radii(Style.for_size(640, 480).marker_radius)
+    assert np.allclose(radii, MIN_MARKER_PX) and (view.spacing() < 2 * MIN_MARKER_PX + 1.0).all()
+    assert view.disc_batches(radii) == [None, None]  # no two discs overlap: one call per pad
+    img, _ = render(engine, 'position_only')
+    for pad, colour in ((0, LEFT), (1, RIGHT)):
+        for uv in view.taxel_uv[pad]:
+            got = px(img, uv)
+            assert np.abs(got - colour).sum() < np.abs(got - BG).sum(), (pad, uv, got)  # nearer the pad colour
+
+
+def test_strokes_are_wider_on_larger_images(write_rig) -> None:
+    """The same arrow on 640x480 and on 1920x1440 (same field of view): about 3x the shaft width."""
+    widths = []
+    for scale in (1, 3):
+        cams = f'''cameras:
+  - {{name: front, image_topic: /f/image_raw, parent: base, xyz: [0, 0, 0], rpy: [-1.5707963267948966, 0, -1.5707963267948966],
+     intrinsics: {{width: {640 * scale}, height: {480 * scale}, K: [{500 * scale}, 0, {320 * scale}, 0, {500 * scale}, {240 * scale}, 0, 0, 1]}}}}
+'''
+        reading = np.zeros((2, 9, 3))
+        reading[0, 4, 1] = 1.0  # one arrow, horizontal in the image
+        engine = engine_for(write_rig(f'rig{scale}.yaml', cameras=cams), reading=reading)
+        img, _ = render(engine, 'multi_arrows', shape=(480 * scale, 640 * scale, 3))
+        view, _ = engine.frame_view('front', 640 * scale, 480 * scale, 0)
+        tail, tip = view.taxel_uv[0, 4], view.tip_uv[0, 4]
+        u = int(round(0.4 * tail[0] + 0.6 * tip[0]))  # on the shaft, clear of markers and head
+        column = img[:, u].astype(int)
+        widths.append(int((np.abs(column - LEFT).sum(axis=1) < 200).sum()))
+    assert widths[0] >= 1 and widths[1] >= 2 * widths[0]

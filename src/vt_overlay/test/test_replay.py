@@ -73,10 +73,20 @@ def test_overlay_frames_are_drawn_in_the_input_encoding(replayed) -> None:
         assert pa.shape == pb.shape and np.abs(pa.astype(int) - pb.astype(int)).max() > 60
 
 
-def test_preview_frames_per_variant(replayed) -> None:
+def test_preview_frames_per_variant_prefer_contact(replayed) -> None:
     _, stats = replayed
     assert set(stats.previews) == {'multi_arrows', 'none'}
-    assert [img.shape for img in stats.previews['none']] == [(240, 320, 3)] * 3
+    samples = stats.previews['multi_arrows']
+    assert [p.thumb.shape for p in samples] == [(240, 320, 3)] * 3
+    assert all(p.zoom is not None and p.zoom.shape == (240, 240, 3) and p.zoom_factor > 2 for p in samples)
+    assert [p.stamp_ns for p in samples] == [p.stamp_ns for p in stats.previews['none']]  # the same frames
+    # three slots of 1 s each: the sample recording presses from 1.2 s to 2.4 s, so the second and
+    # third slots show a frame in contact; the first (no contact) its middle frame
+    times = [(p.stamp_ns - stats.start_ns) / 1e9 for p in samples]
+    assert 0.4 < times[0] < 0.6 and 1.2 < times[1] < 2.0 and 2.0 <= times[2] < 2.4, times
+    # the zoom shows the overlay: it differs from the same zoom of the undrawn frame
+    for drawn, plain in zip(samples, stats.previews['none'], strict=True):
+        assert np.abs(drawn.zoom.astype(int) - plain.zoom.astype(int)).max() > 100
 
 
 def raw_only_copy(folder: Path) -> Path:
@@ -130,3 +140,60 @@ def test_output_layout_rules(tmp_path: Path) -> None:
     assert output_folders([SAMPLE], ['avg_arrow'], tmp_path / 'o') == {SAMPLE: {'avg_arrow': tmp_path / 'o'}}
     with pytest.raises(ConfigError, match='share a name'):
         output_folders([SAMPLE, tmp_path / 'x' / 'sample'], ['avg_arrow'], tmp_path / 'o')
+
+
+def overlay_frames(folder: Path, topic: str = EXT_OUT) -> list[np.ndarray]:
+    return [np.asarray(m.decode().data).copy() for m in open_bag(folder, topic)]
+
+
+def test_cli_scale_flag_rig_scale_file_and_baseline_samples(tmp_path: Path) -> None:
+    """Raw-only input: --scale, or the rig's sensor.scale_file, give the same overlays; --baseline-samples K differs."""
+    from vt_overlay.cli import main
+
+    raw = raw_only_copy(tmp_path / 'raw_only')
+    common = ['--variant', 'multi_arrows', '--jobs', '1', '--no-progress']
+    assert main(['replay', str(raw), '--rig', str(RIG), '-o', str(tmp_path / 'flag'), '--scale', str(SAMPLE / 'scale.yaml'), *common]) == 0
+    rig = tmp_path / 'rig.yaml'
+    text = RIG.read_text().replace('../urdf/xarm7_vt.urdf', str(URDF))
+    rig.write_text(text.replace('  taxel_topic: /vt/taxels ', f'  scale_file: {SAMPLE / "scale.yaml"}\n  taxel_topic: /vt/taxels '))
+    assert main(['replay', str(raw), '--rig', str(rig), '-o', str(tmp_path / 'rig_file'), *common]) == 0
+    flag, rig_file = overlay_frames(tmp_path / 'flag'), overlay_frames(tmp_path / 'rig_file')
+    assert len(flag) == 45 and all((a == b).all() for a, b in zip(flag, rig_file, strict=True))
+    # the normalized topic of the original gives the same pixels (the driver published exactly that)
+    assert main(['replay', str(SAMPLE), '--rig', str(RIG), '-o', str(tmp_path / 'orig'), *common]) == 0
+    assert all((a == b).all() for a, b in zip(flag, overlay_frames(tmp_path / 'orig'), strict=True))
+    # --baseline-samples 10: the first 10 raw samples (no contact) are the baseline, so frames after
+    # them differ from the unsubtracted ones only by the small rest offset; the first frames have no taxels yet
+    assert main(['replay', str(raw), '--rig', str(RIG), '-o', str(tmp_path / 'base'), '--scale', str(SAMPLE / 'scale.yaml'),
+                 '--baseline-samples', '10', *common]) == 0
+    base = overlay_frames(tmp_path / 'base')
+    assert any((a != b).any() for a, b in zip(base, flag, strict=True))
+    with pytest.raises(SystemExit):
+        main(['replay', str(raw), '--rig', str(RIG), '-o', str(tmp_path / 'x'), '--baseline-samples', 'many', *common])
+
+
+def synthetic_recording(folder: Path, seconds: float) -> Path:
+    """Bench-rig topics: 64x48 frames at 30 Hz, joints and taxels at 100 Hz, in log-time order."""
+    from vt_msgs_py.convert import dict_to_joint_state, numpy_to_image, numpy_to_taxels
+
+    events = [(round(i * 1e9 / 30), 'image') for i in range(int(seconds * 30))]
+    events += [(i * 10_000_000, 'fast') for i in range(int(seconds * 100))]
+    with BagWriter(folder) as writer:
+        for t, kind in sorted(events):
+            if kind == 'image':
+                writer.write('/cam/front/image_raw', numpy_to_image(np.full((48, 64, 3), 80, np.uint8), 'rgb8', t, 'f'), t + 5_000_000)
+            else:
+                writer.write('/joint_states', dict_to_joint_state({'lift': 0.1}, t), t + 1_000_000)
+                writer.write('/vt/taxels', numpy_to_taxels(np.full((2, 9, 3), 0.3), ['left', 'right'], True, t), t + 2_000_000)
+    return folder
+
+
+def test_replay_streams_with_a_bounded_window(bench_rig, tmp_path: Path) -> None:
+    """Three times the recording holds no more messages back: memory does not grow with its length."""
+    held = []
+    for seconds in (1.0, 3.0):
+        source = synthetic_recording(tmp_path / f'in_{seconds:g}', seconds)
+        stats = replay_job(ReplayJob(source, {'multi_arrows': tmp_path / f'out_{seconds:g}'}, bench_rig))
+        assert stats.drawn == int(seconds * 30) and stats.failures == 0
+        held.append(stats.max_pending)
+    assert held[1] == held[0] and held[0] <= 12  # a frame waits only for its nearest taxels and the joints after it

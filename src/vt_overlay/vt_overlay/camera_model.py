@@ -13,6 +13,7 @@ field of view, where the distortion polynomial folds back into the image.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -24,6 +25,18 @@ from vt_msgs_py.errors import ConfigError
 _COEFFS = {'plumb_bob': 5, 'rational_polynomial': 8, 'equidistant': 4}
 #: Closest depth a point may have and still be drawn, metres (the camera plane itself projects to infinity).
 MIN_DEPTH_M = 1e-3
+#: projected coordinates are clamped to +-MAX_PIXEL when a point is nearer than BOUNDED_DEPTH_M (beyond it, a
+#: point within a few hundred metres of the optical axis stays inside that bound for any fx below 1e4 px).
+BOUNDED_DEPTH_M = 0.05
+MAX_PIXEL = 1e5
+
+
+@functools.lru_cache(maxsize=32)
+def _all_true(shape: tuple[int, ...]) -> np.ndarray:
+    """A shared read-only all-True mask (every point valid: no per-frame allocation)."""
+    mask = np.ones(shape, dtype=bool)
+    mask.setflags(write=False)
+    return mask
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -152,17 +165,39 @@ class CameraModel:
 
         :return: ``(uv, valid)`` of shapes (F, M, 2) and (F, M).
         """
+        uv, valid, _ = self.project_frames_checked(points, cam_M_frames)
+        return uv, valid
+
+    def project_frames_checked(self, points: np.ndarray,
+                               cam_M_frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:  # noqa: N803
+        """:meth:`project_frames` plus whether every point is valid (the per-frame path: no extra pass)."""
         if self.distortion_model != 'none':
             cam = np.matmul(points, cam_M_frames[:, :3, :3].transpose(0, 2, 1)) + cam_M_frames[:, None, :3, 3]
             uv, valid = self.project(cam.reshape(-1, 3))
-            return uv.reshape(*points.shape[:-1], 2), valid.reshape(points.shape[:-1])
-        km = np.matmul(self.K, cam_M_frames[:, :3, :])  # (F, 3, 4): pixels * depth, and depth
+            return uv.reshape(*points.shape[:-1], 2), valid.reshape(points.shape[:-1]), bool(valid.all())
+        return self.project_projective(points, np.matmul(self.K, cam_M_frames[:, :3, :]))
+
+    @staticmethod
+    def project_projective(points: np.ndarray, km: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Undistorted projection of (F, M, 3) points with (F, 3, 4) matrices ``K @ cam_M_frame[:3]``.
+
+        The per-frame path of an undistorted camera: one product per frame, then the division
+        by depth. Points at or behind the camera plane are culled (``valid`` False); coordinates stay
+        within +-:data:`MAX_PIXEL` (clamped when a point is nearer than :data:`BOUNDED_DEPTH_M`).
+
+        :return: ``(uv, valid, all_valid)``: (F, M, 2) pixels, (F, M), and whether every point is valid.
+        """
         uvw = np.matmul(points, km[:, :, :3].transpose(0, 2, 1))
         uvw += km[:, None, :, 3]
-        z = uvw[..., 2]
-        valid = z > MIN_DEPTH_M
-        uv = uvw[..., :2] * (1.0 / np.where(valid, z, 1.0))[..., None]
-        return uv, valid
+        z = uvw[..., 2:]
+        near = float(np.minimum.reduce(z, axis=None))
+        if near > MIN_DEPTH_M:  # the common case: every point in front
+            uv, valid, all_valid = uvw[..., :2] / z, _all_true(z.shape[:-1]), True
+        else:
+            uv, valid, all_valid = uvw[..., :2] * (1.0 / np.where(z > MIN_DEPTH_M, z, 1.0)), z[..., 0] > MIN_DEPTH_M, False
+        if near < BOUNDED_DEPTH_M:  # a point almost on the camera plane projects (almost) to infinity
+            np.clip(uv, -MAX_PIXEL, MAX_PIXEL, out=uv)
+        return uv, valid, all_valid
 
     def project_cv2(self, points: np.ndarray) -> np.ndarray:
         """The same projection through ``cv2.projectPoints`` (reference for tests; no culling)."""

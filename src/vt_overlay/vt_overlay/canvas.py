@@ -97,19 +97,33 @@ def _unit_ring(sides: int) -> np.ndarray:
     return np.stack([np.cos(angle), np.sin(angle)], axis=1)
 
 
-_RINGS = {sides: _unit_ring(sides) for sides in (8, 12, 16)}
+_RINGS = {sides: _unit_ring(sides) for sides in (6, 8, 12, 16)}
+
+
+def ring_sides(radius: float) -> int:
+    """Polygon sides approximating a disc of ``radius`` pixels: 6 below 3 px, 8 below 5 px, else 12.
+
+    Antialiased, a hexagon of radius 3 px cannot be told from a disc (nor from ``cv2.circle``);
+    every side costs time.
+    """
+    return 6 if radius < 3 else 8 if radius < 5 else 12
+
+
+def unit_ring(sides: int) -> np.ndarray:
+    """(sides, 2) points on the unit circle (6, 8, 12 or 16 sides; shared, do not modify)."""
+    return _RINGS[sides]
 
 
 def disc_polygons(centres: np.ndarray, radius: float | np.ndarray) -> np.ndarray:
-    """(..., n, 2) polygons approximating discs at (..., 2) centres (8-gons below 4 px, else 12-gons).
+    """(..., n, 2) polygons approximating discs at (..., 2) centres (:func:`ring_sides` corners).
 
     :param radius: pixels; a scalar, or one per pad for (P, K, 2) centres.
     """
     if np.ndim(radius) == 0:
-        ring = _RINGS[8 if radius < 4 else 12] * float(radius)
+        ring = _RINGS[ring_sides(float(radius))] * float(radius)
         return centres[..., None, :] + ring
     radii = np.asarray(radius, dtype=float)
-    ring = _RINGS[8 if radii.max() < 4 else 12][None, None] * radii[:, None, None, None]
+    ring = _RINGS[ring_sides(float(radii.max()))][None, None] * radii[:, None, None, None]
     return centres[..., None, :] + ring
 
 
@@ -133,15 +147,20 @@ def disc_ops(polygons: np.ndarray, color: tuple[float, ...], batches: list[np.nd
     return [('fill', polygons[index], color) for index in batches if len(index)]
 
 
+def fixed_box(pts: np.ndarray, margin: float) -> Box:
+    """Bounding box (x0, y0, x1, y1), pixels, of int32 1/16-px points of any shape (..., 2), grown by ``margin``.
+
+    One ``cv2.boundingRect`` call: a third of the cost of two numpy reductions at these sizes.
+    """
+    x, y, w, h = cv2.boundingRect(np.ascontiguousarray(pts).reshape(-1, 2))
+    return (x / ONE - margin, y / ONE - margin, (x + w) / ONE + margin, (y + h) / ONE + margin)
+
+
 def box_of(pts: np.ndarray, margin: float) -> Box:
     """Bounding box (x0, y0, x1, y1) of float pixel points, grown by ``margin`` pixels."""
     flat = pts.reshape(-1, 2)
     lo, hi = flat.min(axis=0), flat.max(axis=0)
     return (float(lo[0]) - margin, float(lo[1]) - margin, float(hi[0]) + margin, float(hi[1]) + margin)
-
-
-def _area(box: list[float]) -> float:
-    return (box[2] - box[0]) * (box[3] - box[1])
 
 
 class Layer:
@@ -230,28 +249,28 @@ class Canvas:
         (a copy and an addWeighted call) than blending that many extra pixels.
         """
         w, h = self.width, self.height
-        merged: list[tuple[list[float], list[Op]]] = []
+        right, bottom = w - 1.0, h - 1.0
+        merged: list[tuple[float, float, float, float, list[Op]]] = []
         for (x0, y0, x1, y1), ops in layer.groups:
             if x1 < 0 or y1 < 0 or x0 >= w or y0 >= h:
                 continue  # entirely outside the image: nothing to draw
-            box = [max(x0, 0.0), max(y0, 0.0), min(x1, w - 1.0), min(y1, h - 1.0)]
-            members = list(ops)
+            x0, y0 = (x0 if x0 > 0.0 else 0.0), (y0 if y0 > 0.0 else 0.0)
+            x1, y1 = (x1 if x1 < right else right), (y1 if y1 < bottom else bottom)
             i = 0
             while i < len(merged):  # absorb every region this box touches (or nearly), until stable
-                other, other_ops = merged[i]
-                union = [min(box[0], other[0]), min(box[1], other[1]), max(box[2], other[2]), max(box[3], other[3])]
-                overlap = box[0] <= other[2] and other[0] <= box[2] and box[1] <= other[3] and other[1] <= box[3]
-                extra = _area(union) - _area(box) - _area(other)
-                if overlap or extra < MERGE_PIXELS:
-                    box = union
-                    members = other_ops + members
+                a0, b0, a1, b1, other_ops = merged[i]
+                u0, v0 = (x0 if x0 < a0 else a0), (y0 if y0 < b0 else b0)
+                u1, v1 = (x1 if x1 > a1 else a1), (y1 if y1 > b1 else b1)
+                overlap = x0 <= a1 and a0 <= x1 and y0 <= b1 and b0 <= y1
+                if overlap or (u1 - u0) * (v1 - v0) - (x1 - x0) * (y1 - y0) - (a1 - a0) * (b1 - b0) < MERGE_PIXELS:
+                    x0, y0, x1, y1, ops = u0, v0, u1, v1, other_ops + ops
                     del merged[i]
                     i = 0
                 else:
                     i += 1
-            merged.append((box, members))
+            merged.append((x0, y0, x1, y1, ops))
         out = []
-        for (x0, y0, x1, y1), ops in merged:
+        for x0, y0, x1, y1, ops in merged:
             ix0, iy0 = int(x0), int(y0)
             ix1, iy1 = min(w, int(x1) + 2), min(h, int(y1) + 2)
             if ix1 > ix0 and iy1 > iy0:

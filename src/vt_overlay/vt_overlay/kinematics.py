@@ -122,6 +122,10 @@ class RobotModel:
         self._driver_idx = np.array([self._coords[m.driver].idx_q for m in mimics], dtype=np.intp)
         self._mimic_mul = np.array([m.multiplier for m in mimics])
         self._mimic_off = np.array([m.offset for m in mimics])
+        self._neutral_list: list[float] = self._neutral.tolist()
+        self._act_list: list[int] = self._act_idx.tolist()
+        self._mimic_list = [(int(i), int(d), float(m), float(o)) for i, d, m, o in zip(
+            self._mimic_idx.tolist(), self._driver_idx.tolist(), self._mimic_mul.tolist(), self._mimic_off.tolist(), strict=True)]
 
     @classmethod
     def from_file(cls, path: str | Path) -> RobotModel:
@@ -162,9 +166,12 @@ class RobotModel:
         if not math.isfinite(sum(values)):  # one Python sum catches any NaN or infinity
             name = next(n for n, v in zip(self.actuated, values, strict=True) if not math.isfinite(v))
             raise JointStateError(name, f'non-finite position {positions[name]!r}')
-        q[self._act_idx] = values
-        if len(self._mimic_idx):
-            q[self._mimic_idx] = q[self._driver_idx] * self._mimic_mul + self._mimic_off
+        full = self._neutral_list.copy()  # built in Python, handed to numpy once: cheaper than fancy indexing
+        for index, value in zip(self._act_list, values, strict=True):
+            full[index] = value
+        for index, driver, multiplier, offset in self._mimic_list:
+            full[index] = multiplier * full[driver] + offset
+        q[:] = full
         return q
 
     def _fill_general(self, q: np.ndarray, positions: Mapping[str, float]) -> np.ndarray:
@@ -242,12 +249,15 @@ class FrameSet:
         # Frames on no joint (fixed to the universe) never move: computed once, here.
         model = robot.model
         self._static = [_parent_joint(model, fid) == 0 for fid in ids]
-        self._moving = [fid for fid, fixed_ in zip(ids, self._static, strict=True) if not fixed_]
-        self._moving_rows = np.array([k for k, fixed_ in enumerate(self._static) if not fixed_], dtype=np.intp)
         self._base_static = _parent_joint(model, self.base_id) == 0
         self._template = forward_kinematics(model, self.data, self._q, ids, self.base_id)
         if self._base_static:
             self._base_inv = pin.updateFramePlacement(model, self.data, self.base_id).inverse()
+            # the usual case: the base frame is the URDF's root (or fixed to it at the origin)
+            self._base_identity = bool(np.array_equal(self._base_inv.homogeneous, np.eye(4)))
+        #: per row: (frame id, None) for a moving link, (-1, its pose) for one fixed to the universe
+        self._rows = [(-1, self._template[k]) if fixed_ else (fid, None)
+                      for k, (fid, fixed_) in enumerate(zip(ids, self._static, strict=True))]
         #: links whose pose in the base frame does not depend on q (static camera mounts).
         self.static_links = {link for link, fixed_ in zip(self.links, self._static, strict=True) if fixed_ and self._base_static}
 
@@ -264,7 +274,7 @@ class FrameSet:
             return forward_kinematics(self.robot.model, self.data, q, self.ids, self.base_id)
         model, data, base_inv = self.robot.model, self.data, self._base_inv
         pin.forwardKinematics(model, data, q)
-        out = self._template.copy()
-        for row, fid in zip(self._moving_rows.tolist(), self._moving, strict=True):
-            out[row] = (base_inv * pin.updateFramePlacement(model, data, fid)).homogeneous
-        return out
+        update = pin.updateFramePlacement
+        if self._base_identity:  # one array from the rows: moving links updated, fixed ones as computed once
+            return np.array([update(model, data, fid).homogeneous if fid >= 0 else fixed for fid, fixed in self._rows])
+        return np.array([(base_inv * update(model, data, fid)).homogeneous if fid >= 0 else fixed for fid, fixed in self._rows])

@@ -83,20 +83,27 @@ def grid_batches(rows: int | None, cols: int | None) -> tuple[list[np.ndarray], 
     return batches, (a[same], b[same])
 
 
-def neighbour_pairs(positions: np.ndarray, rows: int | None, cols: int | None) -> tuple[np.ndarray, np.ndarray]:
-    """Taxel pairs whose markers can come closest on screen: grid neighbours incl. diagonals, else all pairs."""
+def neighbour_diff(positions: np.ndarray, rows: int | None, cols: int | None) -> np.ndarray:
+    """(K, N) rows e_a - e_b for the taxel pairs whose markers can come closest on screen.
+
+    Grid neighbours incl. diagonals, else all pairs; ``diff @ uv`` gives every pair's offset.
+    """
     n = len(positions)
     if rows is None or cols is None:
         a, b = np.triu_indices(n, 1)
-        return a, b
-    pairs = []
-    for i in range(n):
-        r, c = divmod(i, cols)
-        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-            if 0 <= r + dr < rows and 0 <= c + dc < cols:
-                pairs.append((i, (r + dr) * cols + c + dc))
-    arr = np.array(pairs, dtype=np.intp).reshape(-1, 2)
-    return arr[:, 0], arr[:, 1]
+    else:
+        pairs = []
+        for i in range(n):
+            r, c = divmod(i, cols)
+            for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+                if 0 <= r + dr < rows and 0 <= c + dc < cols:
+                    pairs.append((i, (r + dr) * cols + c + dc))
+        arr = np.array(pairs, dtype=np.intp).reshape(-1, 2)
+        a, b = arr[:, 0], arr[:, 1]
+    diff = np.zeros((len(a), n))
+    diff[np.arange(len(a)), a] = 1.0
+    diff[np.arange(len(a)), b] = -1.0
+    return diff
 
 
 class _CameraState:
@@ -140,7 +147,7 @@ class OverlayEngine:
         self._axes_t = np.stack([pad.axes.T for pad in rig.sensor.pads])
         self._axes_identity = bool((self._axes_t == np.eye(3)).all())
         self._all_pads = np.ones(len(self.pad_names), dtype=bool)
-        self._pairs = neighbour_pairs(rig.sensor.positions, rig.sensor.rows, rig.sensor.cols)
+        self._pair_diff = neighbour_diff(rig.sensor.positions, rig.sensor.rows, rig.sensor.cols)
         self._batches = grid_batches(rig.sensor.rows, rig.sensor.cols)
         self._geometry_cache: tuple[tuple[float, float], tuple[np.ndarray, np.ndarray]] | None = None
         self._readings_cache: tuple[TaxelFrame, tuple[np.ndarray | None, np.ndarray, str]] | None = None
@@ -167,6 +174,9 @@ class OverlayEngine:
         frames = FrameSet(robot, self.rig.links()[1:], self.rig.robot.base_frame, self.rig.source.name)
         self.robot, self.frames = robot, frames
         self._pad_index = np.array([frames.index[pad.link] for pad in self.rig.sensor.pads], dtype=np.intp)
+        pads = len(self._pad_index)
+        # the pads' links come first in the frame set: a slice is cheaper than fancy indexing
+        self._pad_rows: slice | np.ndarray = slice(0, pads) if self._pad_index.tolist() == list(range(pads)) else self._pad_index
         self._link_m_pad = np.stack([pad.link_M_pad for pad in self.rig.sensor.pads])
         self._parent_m_cam = {cam.name: cam.parent_M_cam for cam in self.rig.cameras}
         self._cam_index = {cam.name: frames.index[cam.parent] for cam in self.rig.cameras}
@@ -176,6 +186,7 @@ class OverlayEngine:
             for cam in self.rig.cameras
             if cam.parent in frames.static_links
         }
+        self._km_cache: dict[str, tuple[CameraModel, np.ndarray]] = {}
         self._fk_cache.clear()
         self._view_cache.clear()
 
@@ -219,6 +230,16 @@ class OverlayEngine:
             return static
         return inverse(placements[self._cam_index[camera]] @ self._parent_m_cam[camera])
 
+    def _km(self, camera: str, model: CameraModel, placements: np.ndarray) -> np.ndarray:
+        """``K @ cam_M_base[:3]`` (3 x 4): constant for a static camera (cached per calibration)."""
+        cached = self._km_cache.get(camera)
+        if cached is not None and cached[0] is model:
+            return cached[1]
+        km = model.K @ self.cam_M_base(camera, placements)[:3]
+        if camera in self._static_cam:
+            self._km_cache[camera] = (model, km)
+        return km
+
     def frame_view(self, camera: str, width: int, height: int, stamp_ns: int) -> tuple[FrameView | None, FrameStatus]:
         """Projected pads for a frame of ``camera``; ``None`` with the reason when the frame cannot be drawn."""
         state = self.cameras[camera]
@@ -235,8 +256,8 @@ class OverlayEngine:
         readings, has, reason = self._readings(match.frame)
         reason = match.reason or reason
         s = self.settings
-        key = (width, height, stamp_ns, self.joints.version, None if readings is None else id(match.frame),
-               s.sigma, s.lambda_, id(model))
+        taxels = None if readings is None else (id(match.frame), match.frame.stamp_ns)  # the stamp: ids get reused
+        key = (width, height, stamp_ns, self.joints.version, taxels, s.sigma, s.lambda_, id(model))
         cached = self._view_cache.get(camera)
         if cached is not None and cached[0] == key:
             view = cached[1]
@@ -291,16 +312,19 @@ class OverlayEngine:
     def _geometry(self, sigma: float, lambda_: float) -> tuple[np.ndarray, np.ndarray]:
         """Pad-frame points at zero reading (P, M, 3) and the (M, N) matrix adding lambda * readings.
 
-        Rows: N tails sigma p_i, N tips sigma p_i + lambda s_i, the centre, the centre tip
-        (centre + lambda mean s): ``points = template + offsets @ readings`` (cached per sigma, lambda).
+        Rows: for each taxel its tail sigma p_i and its tip sigma p_i + lambda s_i (interleaved, so
+        that one taxel's tail and tip are four consecutive numbers once projected), then the
+        centre and the centre tip (centre + lambda mean s): ``points = template + offsets @
+        readings`` (cached per sigma, lambda).
         """
         if self._geometry_cache is None or self._geometry_cache[0] != (sigma, lambda_):
             n, p = self._positions.shape[0], len(self.pad_names)
             tails = sigma * self._positions
             centre = tails.mean(axis=0)[None]
-            template = np.broadcast_to(np.concatenate([tails, tails, centre, centre]), (p, 2 * n + 2, 3)).copy()
+            pairs = np.repeat(tails, 2, axis=0)  # tail_0, tip_0, tail_1, tip_1, ...
+            template = np.broadcast_to(np.concatenate([pairs, centre, centre]), (p, 2 * n + 2, 3)).copy()
             offsets = np.zeros((2 * n + 2, n))
-            offsets[n : 2 * n] = lambda_ * np.eye(n)
+            offsets[1 : 2 * n : 2] = lambda_ * np.eye(n)
             offsets[2 * n + 1] = lambda_ / n
             self._geometry_cache = ((sigma, lambda_), (template, offsets))
         return self._geometry_cache[1]
@@ -312,31 +336,15 @@ class OverlayEngine:
         X_cam = cam_M_base . base_M_link(q) . link_M_pad . [sigma p_i + mu lambda s_i, 1].
         """
         s = self.settings
-        n = self._positions.shape[0]
         template, offsets = self._geometry(s.sigma, s.lambda_)
         pts = template if readings is None else template + np.matmul(offsets, readings)
-        cam_m_pad = np.matmul(np.matmul(self.cam_M_base(camera, placements), placements[self._pad_index]), self._link_m_pad)
-        uv, ok = model.project_frames(pts, cam_m_pad)
-        clamp(uv)
-        return FrameView(
-            names=self._pad_tuple,
-            colors=self._colors,
-            taxel_uv=uv[:, :n],
-            taxel_ok=ok[:, :n],
-            tip_uv=uv[:, n : 2 * n],
-            tip_ok=ok[:, n : 2 * n],
-            centre_uv=uv[:, 2 * n],
-            centre_ok=ok[:, 2 * n],
-            centre_tip_uv=uv[:, 2 * n + 1],
-            centre_tip_ok=ok[:, 2 * n + 1],
-            readings=readings,
-            has_reading=has,
-            uv=uv,
-            ok=ok,
-            all_ok=bool(ok.all()),
-            pairs=self._pairs,
-            batches=self._batches,
-        )
+        base_m_pad = np.matmul(placements[self._pad_rows], self._link_m_pad)
+        if model.distortion_model == 'none':  # K folded into the chain: one product per pad (output bounded)
+            uv, ok, all_ok = model.project_projective(pts, np.matmul(self._km(camera, model, placements), base_m_pad))
+        else:
+            uv, ok, all_ok = model.project_frames_checked(pts, np.matmul(self.cam_M_base(camera, placements), base_m_pad))
+            clamp(uv)  # culled points' coordinates are finite but unbounded: keep the fixed-point int32 in range
+        return FrameView(self._pad_tuple, self._colors, uv, ok, readings, has, all_ok, self._pair_diff, self._batches)
 
     def project_pad_points(self, camera: str, width: int, height: int, stamp_ns: int,
                            points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -24,13 +24,15 @@ import cv2
 import numpy as np
 
 from vt_msgs_py.bag import BagMessage, BagWriter, bag_info, open_bag
-from vt_msgs_py.convert import TaxelFrame, camera_info_to_intrinsics, taxels_to_numpy
+from vt_msgs_py.convert import TaxelFrame, camera_info_to_intrinsics
 from vt_msgs_py.errors import BagError, ConfigError, VtError
 from vt_msgs_py.typestore import serialize
+from vt_overlay.fast_cdr import recorded_joints, recorded_taxels
 from vt_overlay.image_io import RawImageCdr, decode_frame, encode_frame, image_message
 from vt_overlay.kinematics import RobotModel
 from vt_overlay.normalize import Normalizer, load_scale
 from vt_overlay.overlay_engine import FrameStatus, OverlayEngine
+from vt_overlay.preview import Preview, PreviewPicker, crop_box, make_preview, to_rgb
 from vt_overlay.renderers.tac_view import TacView
 from vt_overlay.rig import CameraConfig, load_rig
 from vt_overlay.sync import TaxelBuffer
@@ -39,7 +41,6 @@ _log = logging.getLogger(__name__)
 #: a frame waits at most this much log time for the samples after it.
 LOOKAHEAD_NS = 500_000_000
 TAC_VIEW_TOPIC = '/vt/tac_view'
-PREVIEW_WIDTH = 320
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,8 +71,12 @@ class ReplayStats:
     unchanged: int = 0
     failures: int = 0
     reasons: collections.Counter[str] = dataclasses.field(default_factory=collections.Counter)
-    #: variant -> sample frames (RGB, PREVIEW_WIDTH wide) of the first camera
-    previews: dict[str, list[np.ndarray]] = dataclasses.field(default_factory=dict)
+    #: variant -> sample frames of the first camera (full view and zoom, :mod:`vt_overlay.preview`)
+    previews: dict[str, list[Preview]] = dataclasses.field(default_factory=dict)
+    #: log time of the input's first message (the contact sheet writes times since then)
+    start_ns: int = 0
+    #: most messages held at once waiting for a frame's later samples (streaming: stays small)
+    max_pending: int = 0
 
 
 def input_name(path: Path) -> str:
@@ -107,7 +112,7 @@ class LazyTaxels:
 
     def _get(self) -> TaxelFrame:
         if self._frame is None:
-            frame = taxels_to_numpy(self._msg.decode())
+            frame = recorded_taxels(self._msg)
             if self._normalizer is not None:
                 frame = self._normalizer(frame)
             self._frame = frame
@@ -149,8 +154,8 @@ class Replayer:
                          if self.rig.overlay.tac_view else None)
         first = self.rig.cameras[0]
         count = self.info.topics[first.image_topic].count if first.image_topic in self.info.topics else 0
-        k = min(job.preview_frames, count)
-        self.preview_at = {round((i + 0.5) * count / k) for i in range(k)} if k else set()
+        self.picker = PreviewPicker(job.preview_frames, count) if job.preview_frames and count else None
+        self.stats.start_ns = self.info.start_ns
         self._first_frames = 0
         self._latest_taxel = -1
         self._last_info: dict[str, bytes] = {}
@@ -186,6 +191,7 @@ class Replayer:
             pending: collections.deque[_Pending] = collections.deque()
             for msg in open_bag(self.job.input):
                 pending.append(self._ingest(msg))
+                self.stats.max_pending = max(self.stats.max_pending, len(pending))
                 self._flush(pending, writers, msg.log_time_ns, final=False)
                 self.stats.messages += 1
                 if self.progress is not None and self.stats.messages % 64 == 0:
@@ -194,6 +200,8 @@ class Replayer:
         finally:
             for writer in writers.values():
                 writer.finish()
+        if self.picker is not None:
+            self.stats.previews = self.picker.previews()
         if self.progress is not None:
             self.progress(self.stats.messages % 64)
         return self.stats
@@ -230,10 +238,11 @@ class Replayer:
                 return _Pending(msg, camera, decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec,
                                 frame_msg=decoded)
             if topic == self.rig.robot.joint_state_topic:
-                self.engine.joints.update_msg(msg.decode())
+                joints = recorded_joints(msg)
+                self.engine.joints.update(joints.names, joints.positions.tolist(), joints.stamp_ns)
             elif topic == self.taxel_topic:
                 if self.normalizer is not None and self.normalizer.baseline is None:
-                    self.normalizer(taxels_to_numpy(msg.decode()))  # baseline samples: in order, not published
+                    self.normalizer(recorded_taxels(msg))  # baseline samples: in order, not published
                 else:
                     frame = LazyTaxels(msg, self.normalizer)
                     self.engine.add_taxels(frame)  # type: ignore[arg-type]
@@ -273,7 +282,7 @@ class Replayer:
         cam, msg = item.camera, item.msg
         assert cam is not None
         first = cam is self.rig.cameras[0]
-        keep = first and self._first_frames in self.preview_at
+        slot, box = self._preview_slot(item) if first and self.picker is not None else (None, None)
         for variant, writer in writers.items():
             self.stats.frames += 1
             try:
@@ -283,8 +292,8 @@ class Replayer:
                 self.stats.failures += 1
             self._count(status)
             writer.write_raw(cam.overlay_topic, msg.msgtype, data, msg.log_time_ns, msg.publish_time_ns)
-            if keep:
-                self.stats.previews.setdefault(variant, []).append(self._thumbnail(item, pixels))
+            if slot is not None and self.picker is not None:
+                self.picker.keep(slot, variant, make_preview(self._rgb(item, pixels), item.stamp_ns, box))
         if first:
             self._first_frames += 1
             if self.tac_view is not None:
@@ -327,8 +336,24 @@ class Replayer:
         if status.reason:
             self.stats.reasons[status.reason.split(':')[0]] += 1
 
-    def _thumbnail(self, item: _Pending, drawn: Any) -> np.ndarray:
-        """RGB preview of a drawn frame (or of the unchanged input)."""
+    def _preview_slot(self, item: _Pending) -> tuple[int | None, tuple[int, int, int, int] | None]:
+        """Whether this first-camera frame becomes a contact-sheet sample, and its zoom box."""
+        assert self.picker is not None and item.camera is not None
+        readings, _ = self.engine.readings_at(item.stamp_ns)
+        contact = 0.0 if readings is None else float(np.linalg.norm(readings.mean(axis=1), axis=-1).max())
+        slot = self.picker.offer(self._first_frames, contact if contact > self.rig.overlay.threshold else 0.0)
+        if slot is None:
+            return None, None
+        width, height = (item.cdr.width, item.cdr.height) if item.cdr is not None else self._size(item)
+        view, _ = self.engine.frame_view(item.camera.name, width, height, item.stamp_ns)
+        return slot, (crop_box(view.uv, view.ok, width, height) if view is not None else None)
+
+    def _size(self, item: _Pending) -> tuple[int, int]:
+        frame = decode_frame(item.frame_msg, item.camera.compressed)  # type: ignore[union-attr]
+        return int(frame.pixels.shape[1]), int(frame.pixels.shape[0])
+
+    def _rgb(self, item: _Pending, drawn: Any) -> np.ndarray:
+        """RGB of a drawn frame (or of the unchanged input)."""
         if drawn is None:
             frame = decode_frame(item.frame_msg if item.frame_msg is not None else item.msg.decode(), item.camera.compressed)
             pixels, encoding = frame.pixels, frame.encoding
@@ -336,22 +361,7 @@ class Replayer:
             pixels, encoding = drawn, item.cdr.encoding
         else:
             pixels, encoding = drawn.pixels, drawn.encoding
-        return to_rgb_thumbnail(pixels, encoding)
-
-
-def to_rgb_thumbnail(pixels: np.ndarray, encoding: str, width: int = PREVIEW_WIDTH) -> np.ndarray:
-    """An 8-bit RGB copy ``width`` pixels wide, for contact sheets."""
-    img = pixels
-    if img.dtype == np.uint16:
-        img = (img >> 8).astype(np.uint8)
-    if img.ndim == 2:
-        img = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_GRAY2RGB)
-    elif encoding.startswith('bgr'):
-        img = cv2.cvtColor(np.ascontiguousarray(img[:, :, :3]), cv2.COLOR_BGR2RGB)
-    else:
-        img = np.ascontiguousarray(img[:, :, :3])
-    height = max(1, round(img.shape[0] * width / img.shape[1]))
-    return cv2.resize(img, (width, height), interpolation=cv2.INTER_AREA)
+        return to_rgb(pixels, encoding)
 
 
 def replay_job(job: ReplayJob, progress: Callable[[int], None] | None = None) -> ReplayStats:

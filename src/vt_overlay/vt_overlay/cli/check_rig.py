@@ -3,9 +3,11 @@
 A wrong mount (``xyz``/``rpy`` of a pad or camera), a swapped pad or a bad calibration shows at
 once: each pad's frame is drawn as x (red, towards the fingertip), y (green) and z (blue,
 towards the grasped object), 2 cm long, and every taxel carries its index i = r * cols + c, in
-the pad's colour. The first frame of each camera with joint states around it is used; the
-cameras are tiled side by side into one PNG. Exit status 3 when a taxel lies outside an image
-or behind a camera (the PNG is still written).
+the pad's colour. The first frame of each camera with joint states around it is used; each
+camera gets one row of the PNG: the frame, and beside it a zoom onto the pads, magnified until
+the indices of neighbouring taxels can be read (a 640x480 external view shows a pad a few dozen
+pixels wide). Exit status 3 when a taxel lies outside an image or behind a camera (the PNG is
+still written).
 
 Example:
 
@@ -30,7 +32,7 @@ from vt_overlay.contact_sheet import write_png
 from vt_overlay.image_io import decode_frame
 from vt_overlay.kinematics import JointStateError, RobotModel
 from vt_overlay.overlay_engine import OverlayEngine
-from vt_overlay.replay import to_rgb_thumbnail
+from vt_overlay.preview import crop_box, to_rgb
 from vt_overlay.rig import Rig, load_rig
 
 SUMMARY = "draw pad axes and taxel indices on a recorded frame of every camera"
@@ -38,6 +40,10 @@ AXIS_M = 0.02
 AXIS_RGB = ((255, 40, 40), (40, 220, 40), (60, 110, 255))
 #: joints may lag a frame by this much in the recording before the frame is used anyway.
 MAX_JOINT_AGE_NS = 500_000_000
+#: height of each camera's row in the PNG (the frame, and the zoom beside it), pixels.
+TILE_HEIGHT = 480
+#: side of each pad's zoom, pixels (two per camera row).
+PANE = 240
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,34 +59,82 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('-o', '--output', type=Path, required=True, help='PNG to write (cameras side by side)')
 
 
-def draw_check(engine: OverlayEngine, rig: Rig, camera: str, pixels: np.ndarray, encoding: str,
-               stamp_ns: int) -> tuple[np.ndarray, list[str]]:
-    """Pad axes and taxel indices drawn on ``pixels`` in place; returns it and the problems found."""
-    height, width = pixels.shape[:2]
-    axes_pts = np.array([[0.0, 0.0, 0.0], [AXIS_M, 0, 0], [0, AXIS_M, 0], [0, 0, AXIS_M]])
-    axes_uv, axes_ok = engine.project_pad_points(camera, width, height, stamp_ns, axes_pts)
-    taxel_uv, taxel_ok = engine.project_pad_points(camera, width, height, stamp_ns, rig.sensor.positions)
-    canvas = Canvas(pixels, encoding)
+def draw_pads(img: np.ndarray, encoding: str, rig: Rig, axes_uv: np.ndarray, axes_ok: np.ndarray, taxel_uv: np.ndarray,
+              taxel_ok: np.ndarray, indices: bool, text_scale: float, names: bool = True) -> None:
+    """Each pad's axes (x red, y green, z blue), its taxels (and their indices) and its name, in place."""
+    canvas = Canvas(img, encoding)
     layer = Layer(1.0)
-    problems = []
-    scale = max(0.35, min(width, height) / 1000)
     for p, pad in enumerate(rig.sensor.pads):
         for a in range(3):
             if axes_ok[p, 0] and axes_ok[p, a + 1]:
                 layer.polylines(np.stack([axes_uv[p, 0], axes_uv[p, a + 1]])[None], canvas.color(AXIS_RGB[a]), 2)
         colour = canvas.color(pad.color)
-        inside = taxel_ok[p] & (taxel_uv[p, :, 0] >= 0) & (taxel_uv[p, :, 0] < width) & (taxel_uv[p, :, 1] >= 0) & (taxel_uv[p, :, 1] < height)
         for i in range(len(rig.sensor.positions)):
             if taxel_ok[p, i]:
-                layer.discs(taxel_uv[p, i][None], 1.5, colour)
-                layer.text(taxel_uv[p, i, 0] + 2, taxel_uv[p, i, 1] - 2, str(i), colour, scale)
-        if axes_ok[p, 0]:
-            layer.text(axes_uv[p, 0, 0] + 6, axes_uv[p, 0, 1] + 14, pad.name, colour, scale * 1.3)
+                layer.discs(taxel_uv[p, i][None], max(1.5, 2.0 * text_scale), colour)
+                if indices:
+                    layer.text(taxel_uv[p, i, 0] + 3, taxel_uv[p, i, 1] - 3, str(i), colour, text_scale)
+        if names and axes_ok[p, 0]:
+            layer.text(axes_uv[p, 0, 0] + 6, axes_uv[p, 0, 1] + 18 * text_scale / 0.5, pad.name, colour, text_scale * 1.3)
+    canvas.blend(layer)
+
+
+def zoom_pane(rgb: np.ndarray, box: tuple[int, int, int, int], rig: Rig, axes_uv: np.ndarray, axes_ok: np.ndarray,
+              taxel_uv: np.ndarray, taxel_ok: np.ndarray, title: str) -> np.ndarray:
+    """A :data:`PANE`-pixel square: ``box`` of the frame magnified, every pad drawn with its taxel indices."""
+    x0, y0, x1, y1 = box
+    s = PANE / max(x1 - x0, y1 - y0)
+    zoom = cv2.resize(rgb[y0:y1, x0:x1], (round((x1 - x0) * s), round((y1 - y0) * s)), interpolation=cv2.INTER_CUBIC)
+    shift = np.array([x0, y0], dtype=float)  # pixel centres as cv2.resize maps them
+
+    def to_zoom(uv: np.ndarray) -> np.ndarray:
+        return (uv - shift + 0.5) * s - 0.5
+
+    draw_pads(zoom, 'rgb8', rig, to_zoom(axes_uv), axes_ok, to_zoom(taxel_uv), taxel_ok, True, 0.5, names=False)
+    pane = np.full((PANE, PANE, 3), 16, np.uint8)
+    top, left = (PANE - zoom.shape[0]) // 2, (PANE - zoom.shape[1]) // 2
+    pane[top : top + zoom.shape[0], left : left + zoom.shape[1]] = zoom
+    cv2.putText(pane, f'{title} x{s:.1f}', (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (240, 240, 240), 1, cv2.LINE_AA)
+    return pane
+
+
+def draw_check(engine: OverlayEngine, rig: Rig, camera: str, pixels: np.ndarray, encoding: str,
+               stamp_ns: int) -> tuple[np.ndarray, list[str]]:
+    """Pad axes and taxels drawn on an RGB copy of the frame, next to a zoom onto each pad with every taxel index.
+
+    :return: the RGB tile (frame at :data:`TILE_HEIGHT`, the pads' zooms beside it) and the problems found.
+    """
+    height, width = pixels.shape[:2]
+    axes_pts = np.array([[0.0, 0.0, 0.0], [AXIS_M, 0, 0], [0, AXIS_M, 0], [0, 0, AXIS_M]])
+    axes_uv, axes_ok = engine.project_pad_points(camera, width, height, stamp_ns, axes_pts)
+    taxel_uv, taxel_ok = engine.project_pad_points(camera, width, height, stamp_ns, rig.sensor.positions)
+    problems = []
+    for p, pad in enumerate(rig.sensor.pads):
+        u, v = taxel_uv[p, :, 0], taxel_uv[p, :, 1]
+        inside = taxel_ok[p] & (u >= 0) & (u < width) & (v >= 0) & (v < height)
         if not inside.all():
             problems.append(f'camera {camera!r}: pad {pad.name!r}: taxels {np.flatnonzero(~inside).tolist()} '
                             'are outside the image or behind the camera')
-    canvas.blend(layer)
-    return pixels, problems
+    rgb = to_rgb(pixels, encoding)
+    # one zoom per pad, magnified so that the indices of neighbouring taxels do not overlap
+    panes = []
+    for p, pad in enumerate(rig.sensor.pads):
+        box = crop_box(np.concatenate([axes_uv[p], taxel_uv[p]]), np.concatenate([axes_ok[p], taxel_ok[p]]), width, height)
+        if box is not None:
+            panes.append(zoom_pane(rgb, box, rig, axes_uv, axes_ok, taxel_uv, taxel_ok, f'{camera}, {pad.name}'))
+    # the full frame: indices only where the taxels are far enough apart to read them
+    d = taxel_uv[:, :, None] - taxel_uv[:, None, :]
+    gaps = np.sqrt((d * d).sum(axis=-1))[:, ~np.eye(len(rig.sensor.positions), dtype=bool)]
+    full_scale = max(0.35, min(width, height) / 1000)
+    draw_pads(rgb, 'rgb8', rig, axes_uv, axes_ok, taxel_uv, taxel_ok, bool(gaps.size and gaps.min() > 14), full_scale)
+    tile = cv2.resize(rgb, (round(width * TILE_HEIGHT / height), TILE_HEIGHT), interpolation=cv2.INTER_AREA)
+    per_column = TILE_HEIGHT // PANE
+    for k in range(0, len(panes), per_column):
+        column = np.zeros((TILE_HEIGHT, PANE, 3), np.uint8)
+        for j, pane in enumerate(panes[k : k + per_column]):
+            column[j * PANE : (j + 1) * PANE] = pane
+        tile = np.concatenate([tile, np.zeros((TILE_HEIGHT, 6, 3), np.uint8), column], axis=1)
+    return tile, problems
 
 
 def run(args: argparse.Namespace) -> int:
@@ -104,20 +158,20 @@ def run(args: argparse.Namespace) -> int:
             cam = cameras[msg.topic]
             frame = decode_frame(msg.decode(), cam.compressed)
             try:
-                pixels, found = draw_check(engine, rig, cam.name, frame.pixels, frame.encoding, frame.stamp_ns)
+                tile, found = draw_check(engine, rig, cam.name, frame.pixels, frame.encoding, frame.stamp_ns)
             except (JointStateError, VtError) as exc:
                 waiting[cam.name] = str(exc)
                 continue
-            done[cam.name] = to_rgb_thumbnail(pixels, frame.encoding, pixels.shape[1])
+            done[cam.name] = tile
             problems += found
         if len(done) == len(rig.cameras):
             break
     missing = [cam.name for cam in rig.cameras if cam.name not in done]
     if not done:
         raise VtError(f'{cfg.bag}: no camera frame could be drawn ({waiting or "no camera topic of the rig"})')
-    height = max(img.shape[0] for img in done.values())
-    tiles = [cv2.resize(img, (round(img.shape[1] * height / img.shape[0]), height)) for img in done.values()]
-    write_png(cfg.output, np.concatenate(tiles, axis=1))
+    width = max(img.shape[1] for img in done.values())
+    rows = [np.pad(img, ((0, 6), (0, width - img.shape[1]), (0, 0))) for img in done.values()]  # cameras one below the other
+    write_png(cfg.output, np.concatenate(rows, axis=0)[:-6])
     for name in missing:
         problems.append(f'camera {name!r}: no frame drawn ({waiting.get(name, "topic not in the recording")})')
     for problem in problems:

@@ -89,6 +89,6 @@ def run(args: argparse.Namespace) -> int:
             f' {s.unchanged} unchanged, {s.failures} failures' + (f' ({reasons})' if reasons else '') + '\n'
         )
     if cfg.preview is not None:
-        write_png(cfg.preview, contact_sheet(stats[0].previews))
+        write_png(cfg.preview, contact_sheet(stats[0].previews, stats[0].start_ns))
         sys.stdout.write(f'preview: {cfg.preview}\n')
     return 0

@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from vt_msgs_py.bag import bag_info, open_bag
-from vt_msgs_py.convert import camera_info_to_intrinsics, taxels_to_numpy
+from vt_msgs_py.convert import camera_info_to_intrinsics
 from vt_msgs_py.errors import VtError
+from vt_overlay.fast_cdr import recorded_joints, recorded_taxels
 from vt_overlay.kinematics import JointStateError, RobotModel
 from vt_overlay.normalize import Normalizer, load_scale
 from vt_overlay.overlay_engine import OverlayEngine
@@ -81,7 +82,7 @@ def collect(cfg: TuneConfig, rig: Rig) -> tuple[np.ndarray, np.ndarray, dict[str
         joint_messages = 0
         for msg in open_bag(bag):
             if msg.topic == topic:
-                frame = taxels_to_numpy(msg.decode())
+                frame = recorded_taxels(msg)
                 frame = normalizer(frame) if normalizer is not None else frame
                 if frame is None:
                     continue
@@ -91,11 +92,11 @@ def collect(cfg: TuneConfig, rig: Rig) -> tuple[np.ndarray, np.ndarray, dict[str
                 taxel_norms.append(norms[contact].reshape(-1))
                 mean_norms.append(means[contact])
             elif msg.topic == rig.robot.joint_state_topic:
-                state = msg.decode()
-                engine.joints.update_msg(state)
+                joints = recorded_joints(msg)
+                engine.joints.update(joints.names, joints.positions.tolist(), joints.stamp_ns)
                 joint_messages += 1
                 if joint_messages % DEPTH_EVERY == 0:
-                    _depths(engine, rig, state.header.stamp.sec * 1_000_000_000 + state.header.stamp.nanosec, depths)
+                    _depths(engine, rig, joints.stamp_ns, depths)
             elif msg.topic in infos:
                 intr = camera_info_to_intrinsics(msg.decode())
                 optics[infos[msg.topic].name] = (float(intr.K[0, 0]), int(intr.height))

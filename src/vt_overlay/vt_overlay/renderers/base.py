@@ -27,64 +27,104 @@ class RenderSettings:
 
 #: smallest position-marker radius, pixels (see :meth:`FrameView.marker_radii`).
 MIN_MARKER_PX = 0.75
+#: discs whose centres are 2 r + this apart (pixels) do not overlap even after the 1/16 px rounding.
+DISC_CLEARANCE = 0.25
 
 
 @dataclasses.dataclass(eq=False, slots=True)
 class FrameView:
     """Every pad of one image, as arrays over pads (P) and taxels (N).
 
-    Every ``*_uv`` is float pixels; the matching ``*_ok`` says whether that point is in front of
-    the camera and inside the calibrated view (points outside the image are still "ok": what is
-    drawn is clipped to the image).
+    Every ``*_uv`` is float pixels (views of :attr:`uv`); the matching ``*_ok`` says whether that
+    point is in front of the camera and inside the calibrated view (points outside the image are
+    still "ok": what is drawn is clipped to the image).
     """
 
     names: tuple[str, ...]
     #: RGB 0..255 per pad
     colors: tuple[tuple[int, int, int], ...]
-    taxel_uv: np.ndarray  # (P, N, 2): projected sigma * p_i
-    taxel_ok: np.ndarray  # (P, N)
-    tip_uv: np.ndarray  # (P, N, 2): projected sigma * p_i + lambda * s_i
-    tip_ok: np.ndarray  # (P, N)
-    centre_uv: np.ndarray  # (P, 2): projected pad centre (mean of sigma * p_i)
-    centre_ok: np.ndarray  # (P,)
-    centre_tip_uv: np.ndarray  # (P, 2): projected centre + lambda * mean(s)
-    centre_tip_ok: np.ndarray  # (P,)
+    #: (P, 2N + 2, 2) / (P, 2N + 2) every projected point of each pad: each taxel's tail (sigma p_i)
+    #: and tip (sigma p_i + lambda s_i), interleaved, then the pad centre (mean of sigma p_i) and the
+    #: centre tip (+ lambda mean s).
+    uv: np.ndarray
+    ok: np.ndarray
     #: (P, N, 3) readings in the pad frames (chip axes mapped), or None when stale: markers only.
     readings: np.ndarray | None
     #: (P,) False for a pad missing from the taxel frame (its readings are zeros: markers only).
     has_reading: np.ndarray
-    #: (P, M, 2) / (P, M) every projected point of each pad (taxels, tips, centre, centre tip), for boxes.
-    uv: np.ndarray
-    ok: np.ndarray
     #: every point of every pad is valid (the common case: renderers skip masking).
     all_ok: bool = True
-    #: taxel index pairs (a, b) that are neighbours on the pad, for the overlap test of markers.
-    pairs: tuple[np.ndarray, np.ndarray] | None = None
+    #: (K, N) differences of neighbouring taxels (+1/-1 rows), for the overlap test of markers.
+    pair_diff: np.ndarray | None = None
     #: grid layouts: taxel -> batch (r % 2, c % 2), and the pairs that share a batch.
     batches: tuple[list[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
-    _spacing: np.ndarray | None = None
+    taxel_uv: np.ndarray = dataclasses.field(init=False)  # (P, N, 2)
+    tip_uv: np.ndarray = dataclasses.field(init=False)  # (P, N, 2)
+    #: (P, N, 4): each taxel's tail and tip, [u_tail, v_tail, u_tip, v_tip] (a view of uv)
+    tail_tip: np.ndarray = dataclasses.field(init=False)
+    centre_uv: np.ndarray = dataclasses.field(init=False)  # (P, 2)
+    centre_tip_uv: np.ndarray = dataclasses.field(init=False)  # (P, 2)
+    _n: int = dataclasses.field(init=False)
+    _spacing: np.ndarray | None = dataclasses.field(init=False, default=None)
+    _spacing_list: list[float] = dataclasses.field(init=False, default_factory=list)
+    _radii: tuple[float, np.ndarray | float] | None = dataclasses.field(init=False, default=None)
+
+    def __post_init__(self) -> None:
+        n = self._n = (self.uv.shape[1] - 2) // 2
+        uv = self.uv
+        self.taxel_uv, self.tip_uv = uv[:, 0 : 2 * n : 2], uv[:, 1 : 2 * n : 2]
+        self.centre_uv, self.centre_tip_uv = uv[:, 2 * n], uv[:, -1]
+        self.tail_tip = uv[:, : 2 * n].reshape(uv.shape[0], n, 4)
 
     @property
     def pads(self) -> int:
         return len(self.names)
 
+    @property
+    def taxel_ok(self) -> np.ndarray:
+        """(P, N)"""
+        return self.ok[:, 0 : 2 * self._n : 2]
+
+    @property
+    def tip_ok(self) -> np.ndarray:
+        """(P, N)"""
+        return self.ok[:, 1 : 2 * self._n : 2]
+
+    @property
+    def centre_ok(self) -> np.ndarray:
+        """(P,)"""
+        return self.ok[:, 2 * self._n]
+
+    @property
+    def centre_tip_ok(self) -> np.ndarray:
+        """(P,)"""
+        return self.ok[:, -1]
+
     def spacing(self) -> np.ndarray:
         """(P,) smallest on-screen distance between neighbouring taxels of each pad, pixels (computed once)."""
         if self._spacing is None:
-            if self.pairs is None or len(self.pairs[0]) == 0:
+            if self.pair_diff is None or len(self.pair_diff) == 0:
                 self._spacing = np.full(len(self.names), np.inf)
             else:
-                d = self.taxel_uv[:, self.pairs[0]] - self.taxel_uv[:, self.pairs[1]]
-                self._spacing = np.sqrt((d * d).sum(axis=-1).min(axis=1))
+                d = np.matmul(self.pair_diff, self.taxel_uv)  # (P, K, 2): one product for every pair of every pad
+                self._spacing = np.minimum.reduce(np.hypot(d[..., 0], d[..., 1]), axis=1)
+            self._spacing_list = self._spacing.tolist()
         return self._spacing
 
-    def marker_radii(self, radius: float) -> np.ndarray:
-        """(P,) position-marker radius per pad: ``radius``, shrunk so that neighbours keep a 1 px gap.
+    def marker_radii(self, radius: float) -> np.ndarray | float:
+        """Position-marker radius: ``radius`` for every pad, or per pad (P,) shrunk to keep neighbours 1 px apart.
 
+        Returns ``radius`` itself when no pad is crowded (callers then take the one-radius path).
         Below :data:`MIN_MARKER_PX` the taxels cannot be told apart anyway: the radius stays
         there and :meth:`disc_batches` fills the pad's markers as one blob (their convex hull).
         """
-        return np.clip(0.5 * (self.spacing() - 1.0), MIN_MARKER_PX, radius)
+        if self._radii is not None and self._radii[0] == radius:
+            return self._radii[1]
+        self.spacing()
+        radii = [min(radius, max(MIN_MARKER_PX, 0.5 * (s - 1.0))) for s in self._spacing_list]
+        out: np.ndarray | float = radius if min(radii) == radius else np.array(radii)
+        self._radii = (radius, out)
+        return out
 
     def disc_batches(self, radii: np.ndarray | float) -> list[list[np.ndarray] | bool | str | None]:
         """Per pad, how to fill its taxel discs without the even-odd rule cancelling overlaps.
@@ -94,35 +134,36 @@ class FrameView:
         of taxel index arrays: one call per batch (on a crowded grid, taxels two rows or columns
         apart may still be apart); ``True``: disc by disc.
         """
-        radii = radii if isinstance(radii, np.ndarray) else np.full(len(self.names), float(radii))
-        spacing = self.spacing()
-        if (spacing >= 2.0 * radii + 1.0).all():
-            return [None] * len(self.names)  # the common case: markers apart, one call per pad
-        limit = (2.0 * radii + 1.0) ** 2
+        self.spacing()
+        spacing = self._spacing_list
+        per_pad = [float(radii)] * len(spacing) if np.ndim(radii) == 0 else np.asarray(radii, dtype=float).tolist()
         out: list[list[np.ndarray] | bool | str | None] = []
-        for p in range(len(self.names)):
-            if spacing[p] ** 2 >= limit[p]:
+        for p, (gap, radius) in enumerate(zip(spacing, per_pad, strict=True)):
+            # discs that do not overlap fill correctly in one call (the polygons lie inside their circles)
+            if gap >= 2.0 * radius + DISC_CLEARANCE:
                 out.append(None)
-                continue
-            if spacing[p] <= 2.0 * radii[p]:
+            elif gap <= 2.0 * radius:
                 out.append('hull')
-                continue
-            if self.batches is not None and len(self.batches[1][0]):
-                a, b = self.batches[1]
-                d = self.taxel_uv[p, a] - self.taxel_uv[p, b]
-                if (d * d).sum(axis=-1).min() >= limit[p]:
-                    out.append(self.batches[0])
-                    continue
-            out.append(True)
+            elif self.batches is not None and len(self.batches[1][0]) and self._batch_gap(p) >= 2.0 * radius + DISC_CLEARANCE:
+                out.append(self.batches[0])
+            else:
+                out.append(True)
         return out
+
+    def _batch_gap(self, pad: int) -> float:
+        """Smallest distance between two taxels of one batch of :attr:`batches` (pixels)."""
+        assert self.batches is not None
+        a, b = self.batches[1]
+        d = self.taxel_uv[pad, a] - self.taxel_uv[pad, b]
+        return float(np.sqrt((d * d).sum(axis=-1).min()))
 
     def crowded(self, radius: np.ndarray | float) -> np.ndarray:
         """(P,) True where two neighbouring taxel discs of ``radius`` px would overlap (see :meth:`disc_batches`)."""
-        return self.spacing() ** 2 < (2.0 * np.asarray(radius, dtype=float) + 1.0) ** 2
+        return self.spacing() < 2.0 * np.asarray(radius, dtype=float) + DISC_CLEARANCE
 
     def pad_boxes(self, margin: float) -> list[Box | None]:
         """Per pad, the box (pixels) around all its projected points grown by ``margin``; None if none is valid."""
-        lo, hi = self.uv.min(axis=1).tolist(), self.uv.max(axis=1).tolist()
+        lo, hi = np.minimum.reduce(self.uv, axis=1).tolist(), np.maximum.reduce(self.uv, axis=1).tolist()
         out: list[Box | None] = []
         for p in range(len(self.names)):
             ok = self.ok[p]

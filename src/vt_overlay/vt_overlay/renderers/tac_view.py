@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from vt_overlay.canvas import Canvas, Layer
-from vt_overlay.renderers.arrows import arrow_polylines
+from vt_overlay.canvas import Canvas, Layer, box_of
+from vt_overlay.renderers.glyphs import arrows
 
 GREY = (110, 110, 110)
 
@@ -67,6 +67,7 @@ class TacView:
                 layer.discs(centre[None], radius, colour)
                 tip = centre + np.clip(pad[i, :2], -1.0, 1.0) * 0.5 * self.cell
                 if np.hypot(*(tip - centre)) >= 0.5:
-                    layer.polylines(arrow_polylines(centre[None], tip[None], 0.15 * self.cell), colour, 2)
+                    layer.add(box_of(np.stack([centre, tip]), 0.15 * self.cell + 4.0),
+                              [('lines', arrows(centre[None], tip[None], 0.15 * self.cell), colour, 2)])
         canvas.blend(layer)
         return self.image

@@ -1,0 +1,73 @@
+"""JointState and TaxelArray read from CDR bytes agree with rosbags' deserializer, and refuse bad bytes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vt_msgs_py.bag import BagMessage
+from vt_msgs_py.convert import dict_to_joint_state, numpy_to_taxels, stamp_to_ns, taxels_to_numpy
+from vt_msgs_py.errors import ConversionError
+from vt_msgs_py.typestore import deserialize, serialize, typestore
+from vt_overlay.fast_cdr import joint_positions, recorded_joints, recorded_taxels, taxel_frame
+
+names = st.text(st.characters(min_codepoint=33, max_codepoint=0x2FF), min_size=1, max_size=9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(pads=st.lists(names, min_size=1, max_size=3, unique=True), n=st.integers(0, 5),
+       frame=st.text(st.characters(min_codepoint=33, max_codepoint=126), max_size=11),
+       stamp=st.integers(0, 2**31 * 10**9 - 1), seed=st.integers(0, 2**31), normalized=st.booleans())
+def test_taxel_frames_equal_the_deserialized_ones(pads, n, frame, stamp, seed, normalized) -> None:
+    readings = np.random.default_rng(seed).uniform(-1, 1, (len(pads), n, 3)) * (1 if normalized else 300)
+    frame_ids = [f'{frame}{k}' for k in range(len(pads))]  # different lengths shift the 8-byte alignment
+    data = serialize(numpy_to_taxels(readings, pads, normalized, stamp, frame_ids=frame_ids))
+    assert taxel_frame(data) == taxels_to_numpy(deserialize(data, 'vt_msgs/msg/TaxelArray'))
+
+
+@settings(max_examples=60, deadline=None)
+@given(joints=st.lists(names, min_size=0, max_size=9, unique=True), stamp=st.integers(0, 2**31 * 10**9 - 1), seed=st.integers(0, 2**31))
+def test_joint_positions_equal_the_deserialized_ones(joints, stamp, seed) -> None:
+    values = np.random.default_rng(seed).uniform(-3, 3, len(joints))
+    msg = dict_to_joint_state(dict(zip(joints, values.tolist(), strict=True)), stamp, velocities=dict.fromkeys(joints, 0.5))
+    got = joint_positions(serialize(msg))
+    ref = deserialize(serialize(msg), 'sensor_msgs/msg/JointState')
+    assert got.names == list(ref.name) and got.stamp_ns == stamp_to_ns(ref.header.stamp)
+    assert np.array_equal(got.positions, np.asarray(ref.position))
+
+
+def test_truncated_or_inconsistent_bytes_name_the_offset() -> None:
+    data = serialize(numpy_to_taxels(np.zeros((2, 9, 3)), ['left', 'right'], True, 5))
+    for cut in (8, 30, 100, len(data) - 8):
+        with pytest.raises(ConversionError, match=r'TaxelArray CDR: .*byte \d+'):
+            taxel_frame(data[:cut])
+    with pytest.raises(ConversionError, match='bytes, but the taxels end at byte'):
+        taxel_frame(data + bytes(8))
+    joints = serialize(dict_to_joint_state({'a': 1.0, 'b': 2.0}, 5))
+    with pytest.raises(ConversionError, match=r'JointState CDR: .* at byte \d+'):
+        joint_positions(joints[:-20])
+
+
+def test_values_are_checked_as_for_a_decoded_message() -> None:
+    """The bytes path hands the values to taxels_to_numpy: a normalized reading of 1.5 is refused."""
+    msg = numpy_to_taxels(np.zeros((1, 2, 3)), ['left'], False, 5)
+    msg.taxels[1].wrench.force.x = 1.5
+    msg.normalized = True
+    with pytest.raises(ConversionError, match=r"pad 'left' taxel 1 force.x is 1.5, outside \[-1, 1\]"):
+        taxel_frame(serialize(msg))
+
+
+def test_big_endian_payloads_fall_back_to_the_deserializer() -> None:
+    store = typestore()
+    msg = numpy_to_taxels(np.full((1, 3, 3), 0.25), ['left'], True, 7)
+    big = store.serialize_cdr(msg, 'vt_msgs/msg/TaxelArray', little_endian=False)
+    assert taxel_frame(big) is None
+    recorded = BagMessage('/vt/taxels', 'vt_msgs/msg/TaxelArray', 0, 0, bytes(big))
+    assert recorded_taxels(recorded) == taxels_to_numpy(msg)
+    state = dict_to_joint_state({'j': 0.5}, 9)
+    big = store.serialize_cdr(state, 'sensor_msgs/msg/JointState', little_endian=False)
+    assert joint_positions(big) is None
+    got = recorded_joints(BagMessage('/joint_states', 'sensor_msgs/msg/JointState', 0, 0, bytes(big)))
+    assert got.names == ['j'] and got.positions.tolist() == [0.5] and got.stamp_ns == 9

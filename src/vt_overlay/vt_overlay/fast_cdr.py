@@ -1,0 +1,214 @@
+"""The replay's high-rate messages read straight from their CDR bytes: JointState and TaxelArray.
+
+Replay reads every JointState (arm and gripper, 100 Hz each with ``report_type:=dev``) and one
+TaxelArray per camera frame. rosbags' generic deserializer builds a dataclass per nested message:
+about 16 us for a JointState and 130 us for a TaxelArray of 2 x 9 WrenchStamped, more than the
+overlay itself costs per frame. These readers walk the little-endian CDR layout (alignment
+relative to the end of the 4-byte encapsulation header, as rosbag2 stores it) and hand the
+values to the same converters as a decoded message would (:func:`vt_msgs_py.convert.taxels_to_numpy`,
+:meth:`~vt_overlay.joint_tracker.JointTracker.update`), so every check on the values stays in
+one place. A big-endian payload returns ``None`` (the caller decodes it the slow way); truncated
+or inconsistent bytes raise :class:`~vt_msgs_py.errors.ConversionError` with the byte offset.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from vt_msgs_py.convert import TaxelFrame, stamp_to_ns, taxels_to_numpy
+from vt_msgs_py.errors import ConversionError
+
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+#: a JointState name or a pad name longer than this is a corrupt length field, not a name.
+MAX_STRING = 1 << 16
+
+
+class _Reader:
+    """A cursor over one CDR payload; offsets are of the whole buffer (4-byte header included)."""
+
+    __slots__ = ('data', 'off', 'what')
+
+    def __init__(self, data: bytes | bytearray | memoryview, what: str) -> None:
+        self.data, self.off, self.what = data, 4, what
+
+    def fail(self, problem: str) -> ConversionError:
+        return ConversionError(f'{self.what} CDR: {problem} at byte {self.off} of {len(self.data)}')
+
+    def align(self, size: int) -> None:
+        self.off = 4 + ((self.off - 4 + size - 1) & ~(size - 1))
+
+    def u32(self) -> int:
+        self.align(4)
+        if self.off + 4 > len(self.data):
+            raise self.fail('truncated')
+        value = _U32.unpack_from(self.data, self.off)[0]
+        self.off += 4
+        return value
+
+    def stamp(self) -> int:
+        self.align(4)
+        if self.off + 8 > len(self.data):
+            raise self.fail('truncated')
+        sec, nsec = _STAMP.unpack_from(self.data, self.off)
+        self.off += 8
+        return sec * 1_000_000_000 + nsec
+
+    def string(self) -> str:
+        n = self.u32()
+        if n == 0 or n > MAX_STRING or self.off + n > len(self.data):
+            raise self.fail(f'bad string length {n}')
+        raw = bytes(self.data[self.off : self.off + n - 1])
+        self.off += n
+        try:
+            return raw.decode()
+        except UnicodeDecodeError:
+            raise self.fail('string is not UTF-8') from None
+
+    def strings(self) -> list[str]:
+        count = self.u32()
+        if count > len(self.data):
+            raise self.fail(f'bad sequence length {count}')
+        return [self.string() for _ in range(count)]
+
+    def doubles(self) -> np.ndarray:
+        count = self.u32()
+        self.align(8)
+        if self.off + 8 * count > len(self.data):
+            raise self.fail(f'sequence of {count} doubles runs past the end')
+        out = np.frombuffer(self.data, '<f8', count, self.off)
+        self.off += 8 * count
+        return out
+
+
+class JointPositions(NamedTuple):
+    """What the overlay takes from a JointState: names, positions (radians / metres), header stamp."""
+
+    names: list[str]
+    positions: np.ndarray
+    stamp_ns: int
+
+
+def joint_positions(data: bytes | bytearray | memoryview) -> JointPositions | None:
+    """Names, positions and stamp of a CDR ``sensor_msgs/JointState`` (None: big-endian, decode it instead).
+
+    :raises ConversionError: truncated or inconsistent bytes, naming the byte offset.
+    """
+    if len(data) < 4 or data[1] != 1:
+        return None
+    r = _Reader(data, 'JointState')
+    stamp = r.stamp()
+    r.string()  # header.frame_id
+    names = r.strings()
+    positions = r.doubles()
+    return JointPositions(names, positions, stamp)
+
+
+class _Stamp(NamedTuple):
+    sec: int
+    nanosec: int
+
+
+class _Header(NamedTuple):
+    stamp: _Stamp
+    frame_id: str
+
+
+class _Vector(NamedTuple):
+    x: float
+    y: float
+    z: float
+
+
+class _Wrench(NamedTuple):
+    force: _Vector
+
+
+class _Taxel(NamedTuple):
+    header: _Header
+    wrench: _Wrench
+
+
+class _TaxelArray(NamedTuple):
+    """The attributes :func:`taxels_to_numpy` reads, as a decoded TaxelArray has them."""
+
+    header: _Header
+    pads: list[str]
+    taxels_per_pad: int
+    normalized: bool
+    taxels: list[Any]
+
+
+_NO_STAMP = _Stamp(0, 0)
+_THREE_DOUBLES = struct.Struct('<3d')
+
+
+def taxel_frame(data: bytes | bytearray | memoryview) -> TaxelFrame | None:
+    """A CDR ``vt_msgs/TaxelArray`` as a TaxelFrame (None: big-endian, decode it instead).
+
+    :raises ConversionError: truncated or inconsistent bytes (naming the byte offset), or any
+        problem :func:`taxels_to_numpy` finds in the values.
+    """
+    if len(data) < 4 or data[1] != 1:
+        return None
+    r = _Reader(data, 'TaxelArray')
+    stamp = r.stamp()
+    frame_id = r.string()
+    pads = r.strings()
+    n = r.u32()
+    if r.off >= len(data):
+        raise r.fail('truncated')
+    normalized = bool(data[r.off])
+    r.off += 1
+    count = r.u32()
+    if count > len(data):
+        raise r.fail(f'bad sequence length {count}')
+    taxels = []
+    headers: dict[bytes, _Header] = {}
+    off, size = r.off, len(data)
+    end = off
+    try:
+        for _ in range(count):  # WrenchStamped: stamp (skipped: the message's is used), frame_id, 6 doubles
+            length = _U32.unpack_from(data, off + 8)[0]
+            if length == 0 or length > MAX_STRING:
+                raise ConversionError(f'TaxelArray CDR: bad frame_id length {length} at byte {off + 8} of {size}')
+            start = off + 12
+            key = bytes(data[start : start + length - 1])
+            header = headers.get(key)
+            if header is None:
+                header = headers[key] = _Header(_NO_STAMP, key.decode())
+            off = 4 + ((start + length - 4 + 7) & ~7)
+            fx, fy, fz = _THREE_DOUBLES.unpack_from(data, off)
+            end = off + 48  # force, then the torque (zero by contract, not read)
+            off = 4 + ((end - 4 + 3) & ~3)
+            taxels.append(_Taxel(header, _Wrench(_Vector(fx, fy, fz))))
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise ConversionError(f'TaxelArray CDR: truncated or corrupt WrenchStamped at byte {off} of {size}: {exc}') from None
+    if end != size:
+        raise ConversionError(f'TaxelArray CDR: {size} bytes, but the taxels end at byte {end}')
+    msg = _TaxelArray(_Header(_Stamp(stamp // 1_000_000_000, stamp % 1_000_000_000), frame_id), pads, n, normalized, taxels)
+    return taxels_to_numpy(msg)
+
+
+def recorded_taxels(msg: Any) -> TaxelFrame:
+    """A recorded TaxelArray (a :class:`~vt_msgs_py.bag.BagMessage`) as a TaxelFrame, from its bytes when possible.
+
+    :raises ConversionError: bad bytes or values.
+    """
+    frame = taxel_frame(msg.data) if msg.msgtype == 'vt_msgs/msg/TaxelArray' else None
+    return frame if frame is not None else taxels_to_numpy(msg.decode())
+
+
+def recorded_joints(msg: Any) -> JointPositions:
+    """A recorded JointState (a :class:`~vt_msgs_py.bag.BagMessage`): names, positions, stamp.
+
+    :raises ConversionError: bad bytes.
+    """
+    joints = joint_positions(msg.data) if msg.msgtype == 'sensor_msgs/msg/JointState' else None
+    if joints is not None:
+        return joints
+    decoded = msg.decode()
+    return JointPositions(list(decoded.name), np.asarray(decoded.position, dtype=np.float64), stamp_to_ns(decoded.header.stamp))
