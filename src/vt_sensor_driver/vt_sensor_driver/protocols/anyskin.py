@@ -28,7 +28,13 @@ import math
 import numpy as np
 
 from vt_sensor_driver.errors import FrameError
-from vt_sensor_driver.protocols.base import DiscardTracker, ParserStats, RawSample, check_layout
+from vt_sensor_driver.protocols.base import (
+    BufferedParser,
+    DiscardTracker,
+    ParserStats,
+    RawSample,
+    check_layout,
+)
 
 TRAILER = b'\r\n'
 
@@ -58,7 +64,7 @@ def encode_sample(readings: np.ndarray, temperature: float = 25.0) -> bytes:
     return block.tobytes() + TRAILER
 
 
-class AnySkinParser:
+class AnySkinParser(BufferedParser):
     """Incremental ``anyskin`` parser (implements ``Parser``).
 
     :param pads: configured pad count ``P``.
@@ -80,16 +86,7 @@ class AnySkinParser:
         self._tracker = DiscardTracker(self.stats)
         self._size = sample_size(pads, taxels)
         self._chips = pads * taxels
-        self._buffer = bytearray()
-        self._base_offset = 0
-
-    def reset(self) -> None:
-        self._tracker.discard(len(self._buffer))
-        self._base_offset += len(self._buffer)
-        self._buffer.clear()
-
-    def pending(self) -> int:
-        return len(self._buffer)
+        self._init_buffer()
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[RawSample]:
         """Append ``data`` and return the samples it completed."""

@@ -96,6 +96,28 @@ class DiscardTracker:
         self.stats.rejected[reason] += 1
 
 
+class BufferedParser:
+    """The byte buffer every framing keeps between ``feed`` calls, with its stream offset.
+
+    Subclasses set ``self._tracker`` and call :meth:`_init_buffer`; ``feed`` is theirs.
+    """
+
+    _tracker: DiscardTracker
+
+    def _init_buffer(self) -> None:
+        self._buffer = bytearray()
+        self._base_offset = 0  # stream offset of self._buffer[0]
+
+    def reset(self) -> None:
+        """Drop buffered bytes (counted as discarded); the stream offset keeps counting."""
+        self._tracker.discard(len(self._buffer))
+        self._base_offset += len(self._buffer)
+        self._buffer.clear()
+
+    def pending(self) -> int:
+        return len(self._buffer)
+
+
 @runtime_checkable
 class Parser(Protocol):
     """The interface of every framing parser.

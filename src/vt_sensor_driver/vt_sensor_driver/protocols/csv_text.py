@@ -26,7 +26,13 @@ from collections.abc import Callable
 import numpy as np
 
 from vt_sensor_driver.errors import FrameError
-from vt_sensor_driver.protocols.base import DiscardTracker, ParserStats, RawSample, check_layout
+from vt_sensor_driver.protocols.base import (
+    BufferedParser,
+    DiscardTracker,
+    ParserStats,
+    RawSample,
+    check_layout,
+)
 
 MAX_LINE = 4096
 
@@ -64,7 +70,7 @@ def encode_line(
     return f'{seq},{device_time_us},{values}'.encode('ascii') + newline
 
 
-class CsvParser:
+class CsvParser(BufferedParser):
     """Incremental ``csv`` parser for a configured layout (implements ``Parser``).
 
     :param pads: configured pad count ``P``.
@@ -83,18 +89,12 @@ class CsvParser:
         self._tracker = DiscardTracker(self.stats)
         self._fields = 2 + 3 * pads * taxels
         self._log_callback = log_callback
-        self._buffer = bytearray()
-        self._base_offset = 0
+        self._init_buffer()
         self._skipping = False  # inside an over-long line: drop bytes up to the next newline
 
     def reset(self) -> None:
-        self._tracker.discard(len(self._buffer))
-        self._base_offset += len(self._buffer)
-        self._buffer.clear()
+        super().reset()
         self._skipping = False
-
-    def pending(self) -> int:
-        return len(self._buffer)
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[RawSample]:
         """Append ``data`` and return the samples of every line it completed."""

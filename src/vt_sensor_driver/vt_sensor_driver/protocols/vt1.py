@@ -33,7 +33,13 @@ import struct
 import numpy as np
 
 from vt_sensor_driver.errors import FrameError
-from vt_sensor_driver.protocols.base import DiscardTracker, ParserStats, RawSample, check_layout
+from vt_sensor_driver.protocols.base import (
+    BufferedParser,
+    DiscardTracker,
+    ParserStats,
+    RawSample,
+    check_layout,
+)
 
 SYNC = b'\xa5\x5a'
 VERSION = 1
@@ -86,7 +92,7 @@ def encode_frame(
     return SYNC + body + _CRC.pack(binascii.crc_hqx(body, _CRC_INIT))
 
 
-class Vt1Parser:
+class Vt1Parser(BufferedParser):
     """Incremental ``vt1`` parser for a configured layout (implements ``Parser``).
 
     :param pads: configured pad count ``P`` (1..4); frames announcing another count are rejected.
@@ -103,17 +109,7 @@ class Vt1Parser:
         self._tracker = DiscardTracker(self.stats)
         self._size = frame_size(pads, taxels)
         self._values = 3 * pads * taxels
-        self._buffer = bytearray()
-        self._base_offset = 0  # stream offset of self._buffer[0]
-
-    def reset(self) -> None:
-        """Drop buffered bytes (counted as discarded); the stream offset keeps counting."""
-        self._tracker.discard(len(self._buffer))
-        self._base_offset += len(self._buffer)
-        self._buffer.clear()
-
-    def pending(self) -> int:
-        return len(self._buffer)
+        self._init_buffer()
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[RawSample]:
         """Append ``data`` and return the frames it completed (see the module docstring)."""
