@@ -12,10 +12,7 @@ Verbs::
 
 from __future__ import annotations
 
-import importlib
-import sys
-
-from vt_sensor_driver.cli._common import emit
+from vt_runtime.verb_cli import dispatch
 
 #: verb -> module implementing it (each has ``main(argv) -> int``)
 VERBS: dict[str, tuple[str, str]] = {
@@ -26,21 +23,6 @@ VERBS: dict[str, tuple[str, str]] = {
 }
 
 
-def _usage() -> str:
-    lines = ['usage: vt-sensor VERB [options]   (vt-sensor VERB --help for the options)', '', 'verbs:']
-    lines += [f'  {verb:<12} {summary}' for verb, (_, summary) in VERBS.items()]
-    return '\n'.join(lines)
-
-
 def main(argv: list[str] | None = None) -> int:
     """Dispatch to the verb's ``main``; exit status 2 for an unknown or missing verb."""
-    args = sys.argv[1:] if argv is None else list(argv)
-    if not args or args[0] in ('-h', '--help'):
-        emit(_usage(), sys.stdout if args else sys.stderr)
-        return 0 if args else 2
-    verb, rest = args[0], args[1:]
-    if verb not in VERBS:
-        emit(f'vt-sensor: unknown verb {verb!r}\n\n{_usage()}')
-        return 2
-    module = importlib.import_module(VERBS[verb][0])
-    return int(module.main(rest))
+    return dispatch('vt-sensor', VERBS, argv)

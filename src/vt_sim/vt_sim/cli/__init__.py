@@ -12,8 +12,9 @@ Verbs::
 
 from __future__ import annotations
 
-import importlib
 import sys
+
+from vt_runtime.verb_cli import dispatch
 
 #: verb -> (module with ``main(argv) -> int``, one-line summary)
 VERBS: dict[str, tuple[str, str]] = {
@@ -29,20 +30,6 @@ def emit(text: str, stream=None) -> None:
     (stream or sys.stdout).write(text + '\n')
 
 
-def _usage() -> str:
-    lines = ['usage: vt-sim VERB [options]   (vt-sim VERB --help for the options)', '', 'verbs:']
-    lines += [f'  {verb:<12} {summary}' for verb, (_, summary) in VERBS.items()]
-    return '\n'.join(lines)
-
-
 def main(argv: list[str] | None = None) -> int:
     """Dispatch to the verb's ``main``; exit status 2 for an unknown or missing verb."""
-    args = sys.argv[1:] if argv is None else list(argv)
-    if not args or args[0] in ('-h', '--help'):
-        emit(_usage(), sys.stdout if args else sys.stderr)
-        return 0 if args else 2
-    verb, rest = args[0], args[1:]
-    if verb not in VERBS:
-        emit(f'vt-sim: unknown verb {verb!r}\n\n{_usage()}', sys.stderr)
-        return 2
-    return int(importlib.import_module(VERBS[verb][0]).main(rest))
+    return dispatch('vt-sim', VERBS, argv)
