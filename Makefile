@@ -55,7 +55,7 @@ bench: venv
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(VENV)/bin/python $$b || exit 1; done
 
 sample: venv
-	$(VENV)/bin/python scripts/make_sample_recording.py -o data/sample
+	$(VENV)/bin/python scripts/make_sample_recording.py -o data/sample --force
 
 clean:
 	rm -rf $(VENV) $(VENV126) out .pytest_cache
