@@ -59,6 +59,7 @@ class FrameCheck:
     normal: np.ndarray  # (P,) mean normalized z per pad, nearest taxel frame
     low: float  # smallest and largest pad mean z of the taxel frames within WINDOW_NS of the image
     high: float
+    peak: float  # largest |mean reading| on any axis of any pad within WINDOW_NS (shear included)
     along: np.ndarray  # (P,) drawn pixels beyond the markers on the +z arrow path
     against: np.ndarray  # (P,) drawn pixels beyond the markers on the -z path
     stray: int  # drawn pixels anywhere beyond the markers' discs
@@ -124,14 +125,17 @@ def check_overlay(recording: Path) -> list[FrameCheck]:
             return int((image * mask).sum())
 
         window = np.abs(taxel_stamps - stamp) <= WINDOW_NS
-        z = np.array([taxels[i][1][:, 2] for i in np.flatnonzero(window)])
-        checks.append(FrameCheck(stamp, mean[:, 2].copy(), float(z.min()), float(z.max()), np.array([on_path(s[0]) for s in paths]),
+        near = np.array([taxels[i][1] for i in np.flatnonzero(window)])
+        z = near[:, :, 2]
+        checks.append(FrameCheck(stamp, mean[:, 2].copy(), float(z.min()), float(z.max()), float(np.abs(near).max()),
+                                 np.array([on_path(s[0]) for s in paths]),
                                  np.array([on_path(s[1]) for s in paths]), int(beyond.sum())))
     return checks
 
 
 def assert_overlay_shows_contact(checks: list[FrameCheck]) -> None:
-    rest = [c for c in checks if c.low > -0.05 and c.high < 0.05]
+    # at rest: no reading on any axis (a shear reading alone draws an arrow, and must)
+    rest = [c for c in checks if c.peak < 0.05]
     pressing = [c for c in checks if c.low > 0.5]
     assert len(rest) >= 3 and len(pressing) >= 3, (
         f'{len(checks)} overlay frames, {len(rest)} at rest, {len(pressing)} with both pads pressing')
