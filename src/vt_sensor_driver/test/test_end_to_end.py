@@ -32,7 +32,7 @@ def run(harness, tmp_path: Path, faults: Faults, protocol: str = 'vt1', seconds:
     h.spin_for(seconds)
     # on a loaded machine the fake may fall behind its schedule: keep going until it sent its frames
     h.spin_until(lambda: device.counters['frames'] >= 0.9 * seconds * rate_hz, 10.0)
-    device.stop_streaming()
+    device.stop_streaming(closing_frame=drain)  # an intact last frame: the gap count is exact
     expected = intact(device.ledger)
     if drain:
         h.spin_until(lambda: len(h.raw) >= len(expected), 3.0)

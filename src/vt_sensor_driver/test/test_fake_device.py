@@ -60,6 +60,21 @@ def test_ledger_describes_exactly_what_went_out(tmp_path: Path) -> None:
     assert all(r.write_ns >= r.sample_ns for r in device.ledger)
 
 
+def test_closing_frame_is_intact_even_when_every_frame_is_corrupted(tmp_path: Path) -> None:
+    device = FakeDevice('vt1', 1, 2, rate_hz=400, faults=Faults(bit_flips=1.0), seed=3, link=str(tmp_path / 'l'))
+    device.open()
+    with SerialTransport(device.path) as port:
+        device.start()
+        time.sleep(0.1)
+        device.stop_streaming(closing_frame=True)
+        stream = read_all(port, 0.2)
+    device.close()
+    *streamed, last = device.ledger
+    assert streamed and all(r.fault == 'bit_flip' for r in streamed)
+    assert not last.fault and last.seq == streamed[-1].seq + 1
+    assert stream.endswith(encode_frame(last.readings.astype(int), last.seq, last.device_time_us))
+
+
 def test_clock_drift_and_start_values() -> None:
     device = FakeDevice('vt1', 1, 1, faults=Faults(clock_drift_ppm=1000.0), start_device_time_us=2**32 - 10)
     device._clock_origin_ns = 0

@@ -164,6 +164,7 @@ class FakeDevice:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._clock_origin_ns = 0
+        self._index = 0  # frames the sample source has produced
 
     @property
     def path(self) -> str:
@@ -207,12 +208,23 @@ class FakeDevice:
         self._thread = threading.Thread(target=self._run, name='vt-fake-device', daemon=True)
         self._thread.start()
 
-    def stop_streaming(self) -> None:
-        """Stop sending, but keep the pty open (a reader can drain what was sent)."""
+    def stop_streaming(self, closing_frame: bool = False) -> None:
+        """Stop sending, but keep the pty open (a reader can drain what was sent).
+
+        :param closing_frame: then send one more frame with no fault injected, so that a
+            faulty tail of the stream is followed by an intact frame: a parser closes its gap
+            there, and a test can count gaps exactly instead of guessing what a parser holds
+            pending at the end.
+        """
         self._stop.set()
         if self._thread is not None:
             self._thread.join(5.0)
             self._thread = None
+        if closing_frame:
+            readings = self.source(self._index, self._index / self.rate_hz)
+            if readings is not None:
+                self._send(np.asarray(readings, dtype=np.float64) + 0.0, inject_faults=False)
+                self._index += 1
 
     def close(self) -> None:
         """Close the pty and remove the link (the driver sees the device vanish)."""
@@ -248,7 +260,7 @@ class FakeDevice:
         next_disconnect = (start + int(self.faults.disconnect_every_s * 1e9)
                            if self.faults.disconnect_every_s else None)
         reopen_at: int | None = None
-        index = 0
+        index = self._index = 0
         while not self._stop.is_set():
             due = start + index * period_ns
             delay = (due - time.monotonic_ns()) / 1e9
@@ -277,11 +289,11 @@ class FakeDevice:
             if readings is None:
                 break
             self._send(np.asarray(readings, dtype=np.float64) + 0.0)  # + 0.0: no -0.0 in the ledger
-            index += 1
+            index = self._index = index + 1
         self.finished.set()
 
-    def _send(self, readings: np.ndarray) -> None:
-        faults, rng = self.faults, self._rng
+    def _send(self, readings: np.ndarray, inject_faults: bool = True) -> None:
+        faults, rng = (self.faults if inject_faults else Faults()), self._rng
         sample_ns = time.monotonic_ns()
         device_time = self.device_time_us(sample_ns)
         record = FrameRecord(self._seq, device_time, readings, sample_ns)
@@ -301,7 +313,7 @@ class FakeDevice:
                     self.counters['garbage_bursts'] += 1
                     self.counters['garbage_bytes'] += len(garbage)
                     self._write(garbage)
-                payload = self._corrupt(payload, record)
+                payload = self._corrupt(payload, record, faults)
                 record.write_ns = time.monotonic_ns()
                 if self._write(payload) < len(payload):
                     record.fault = 'overflow'
@@ -319,8 +331,8 @@ class FakeDevice:
             return encode_line(readings, seq, device_time)
         return encode_sample(readings)
 
-    def _corrupt(self, payload: bytes, record: FrameRecord) -> bytes:
-        faults, rng = self.faults, self._rng
+    def _corrupt(self, payload: bytes, record: FrameRecord, faults: Faults) -> bytes:
+        rng = self._rng
         draw = rng.random() if (faults.bit_flips or faults.drop_bytes or faults.truncate) else 1.0
         if draw < faults.bit_flips:
             byte, bit = int(rng.integers(0, len(payload))), int(rng.integers(0, 8))
