@@ -24,6 +24,10 @@ setup(
                 'demonstration acceptance, task statistics and sensor characterization.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['vt-dataset = vt_dataset.cli.main:main'],
+        'console_scripts': [
+            'vt-dataset = vt_dataset.cli.main:main',
+            'episode_recorder = vt_dataset.episode_recorder_node:main',
+        ],
+        'vt_runtime.nodes': ['episode_recorder = vt_dataset.episode_recorder_node:EpisodeRecorderNode'],
     },
 )

@@ -229,3 +229,21 @@ def test_a_node_can_end_the_run_with_a_reason():
     assert len(ticks) == 3 and ex.shutdown_requested
     assert ex.shutdown_reason == '/judge: episode over'
     assert ex.now_ns() == 300_000_000
+
+
+def test_raw_subscription_gets_cdr_bytes_and_discovery_lists_every_endpoint():
+    from vt_msgs_py.typestore import deserialize, serialize
+
+    ex = Executor(start_ns=1_000)
+    talker = ex.create_context('talker')
+    talker.create_publisher(STRING, '/chatter', RELIABLE)
+    listener = ex.create_context('listener', namespace='/ns')
+    decoded: list[str] = []
+    raw: list[bytes] = []
+    listener.create_subscription(STRING, 'heard', lambda m: decoded.append(m.data), SENSOR_DATA)
+    listener.create_subscription(STRING, '/chatter', raw.append, SENSOR_DATA, raw=True)
+    assert listener.get_topic_names_and_types() == [('/chatter', [STRING]), ('/ns/heard', [STRING])]
+    ex.inject('/chatter', STRING, _string('hello'), 2_000)
+    ex.spin()
+    assert raw == [serialize(_string('hello'), STRING)]
+    assert deserialize(raw[0], STRING).data == 'hello' and decoded == []

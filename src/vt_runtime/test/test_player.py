@@ -97,6 +97,8 @@ def test_topic_filter_and_remap(tmp_path: Path) -> None:
     renamed = _listen(ex, '/renamed')
     plain_b = _listen(ex, '/b')
     player = Player(ex, bag, topics=['/a'], remap={'/a': '/renamed'})
+    # the played topic joins the graph under its new name (a recorder discovering topics sees it)
+    assert ('/renamed', ['std_msgs/msg/String']) in ex.create_context('tool').get_topic_names_and_types()
     assert player.play()
     assert [(t, m.data) for t, m in renamed] == [(T0, '/a@' + str(T0)), (T0 + 10, f'/a@{T0 + 10}')]
     assert plain_b == []

@@ -390,3 +390,27 @@ def test_request_shutdown_shuts_the_node_context_down(ros: SimpleNamespace) -> N
     assert node.context.ok()
     ctx.request_shutdown('episode over')
     assert not node.context.ok()
+
+
+def test_raw_subscription_gets_the_cdr_bytes_and_discovery_lists_topics(ros: SimpleNamespace) -> None:
+    from vt_msgs_py.typestore import deserialize, serialize
+
+    camera = ros.rclpy.node.Node('camera')
+    ctx_camera = ros.adapter.RclpyContext(camera)
+    publisher = ctx_camera.create_publisher('sensor_msgs/msg/JointState', '/joint_states', RELIABLE)
+    taxels = ctx_camera.create_publisher('vt_msgs/msg/TaxelArray', '/vt/taxels/raw', RELIABLE)
+    recorder = ros.rclpy.node.Node('recorder')
+    ctx = ros.adapter.RclpyContext(recorder)
+    assert ctx.get_topic_names_and_types() == [('/joint_states', ['sensor_msgs/msg/JointState']),
+                                               ('/vt/taxels/raw', ['vt_msgs/msg/TaxelArray'])]
+    received: list[Any] = []
+    ctx.create_subscription('sensor_msgs/msg/JointState', '/joint_states', received.append, SENSOR_DATA, raw=True)
+    sent = dict_to_joint_state({'joint1': 0.25, 'drive_joint': 0.5}, stamp_ns=1_700_000_000_000_000_042)
+    publisher.publish(sent)
+    taxels.publish(numpy_to_taxels(np.zeros((2, 9, 3)), ['left', 'right'], False, 5))
+    _spin(ros, camera, recorder, until=lambda: received)
+    (data,) = received
+    assert isinstance(data, bytes) and data == serialize(sent, 'sensor_msgs/msg/JointState')
+    back = deserialize(data, 'sensor_msgs/msg/JointState')
+    assert back.name == ['joint1', 'drive_joint'] and list(back.position) == [0.25, 0.5]
+    assert back.header.stamp.nanosec == 42

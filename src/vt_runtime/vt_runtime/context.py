@@ -250,9 +250,20 @@ class NodeContext(Protocol):
         """
 
     def create_subscription(
-        self, msg_type: str, topic: str, callback: Callable[[Any], None], qos: QoS
+        self, msg_type: str, topic: str, callback: Callable[[Any], None], qos: QoS, *, raw: bool = False
     ) -> Subscription:
-        """Call ``callback(msg)`` on the executor thread for each message (sensor streams: :data:`SENSOR_DATA`)."""
+        """Call ``callback(msg)`` on the executor thread for each message (sensor streams: :data:`SENSOR_DATA`).
+
+        :param raw: hand the callback the serialized CDR ``bytes`` instead of a message, as rclpy's
+            ``raw=True`` does: a recorder writes them unchanged and never pays for a decode.
+        """
+
+    def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        """Topics seen in the graph now, each with its types (``'sensor_msgs/msg/Image'``), sorted.
+
+        As rclpy's ``Node.get_topic_names_and_types()``: discovery for tools (a recorder) that
+        subscribe to whatever appears.
+        """
 
     def create_service(self, srv_type: str, srv_name: str, callback: ServiceCallback) -> Service:
         """Serve ``srv_type`` (``'std_srvs/srv/Trigger'``); ``callback(request, response)`` may be ``async``."""

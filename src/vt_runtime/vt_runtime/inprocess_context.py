@@ -16,7 +16,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from vt_msgs_py.errors import ConfigError
-from vt_msgs_py.typestore import new_message
+from vt_msgs_py.typestore import new_message, serialize
 from vt_runtime.context import (
     Durability,
     Future,
@@ -37,8 +37,10 @@ _LOG = logging.getLogger('vt.executor')
 
 class _Subscription:
     def __init__(self, ctx: InProcessContext, topic: str, msg_type: str, callback: Callable[[Any], None],
-                 qos: QoS) -> None:
-        self.ctx, self.topic_name, self.msg_type, self.callback, self.qos = ctx, topic, msg_type, callback, qos
+                 qos: QoS, raw: bool = False) -> None:
+        self.ctx, self.topic_name, self.msg_type, self.qos, self.raw = ctx, topic, msg_type, qos, raw
+        # a raw subscription gets CDR bytes, as from rclpy's raw=True (serialized once per message)
+        self.callback = (lambda msg: callback(serialize(msg, msg_type))) if raw else callback
         self.active = True
 
 
@@ -260,11 +262,12 @@ class InProcessContext:
         return publisher
 
     def create_subscription(self, msg_type: str, topic: str, callback: Callable[[Any], None],
-                            qos: QoS) -> _Subscription:
+                            qos: QoS, *, raw: bool = False) -> _Subscription:
         resolved = self.resolve_topic_name(topic)
         bus = self.executor.bus
         bus.check_type(resolved, msg_type, f'subscription of node {self._name!r}')
-        sub = _Subscription(self, resolved, msg_type, callback, qos)
+        sub = _Subscription(self, resolved, msg_type, callback, qos, raw)
+        callback = sub.callback
         bus.subscriptions[resolved].append(sub)
         self._subscriptions.append(sub)
         if qos.durability is Durability.TRANSIENT_LOCAL:
@@ -274,6 +277,10 @@ class InProcessContext:
                         self.executor.call_soon_threadsafe(
                             lambda m=msg: self.executor.run_callback(f'{self._name} latched {resolved}', callback, m))
         return sub
+
+    def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        """Every topic with a publisher, a subscription, an injection or a played bag's announcement."""
+        return [(name, [msg_type]) for name, msg_type in sorted(self.executor.bus.types.items())]
 
     # --- services, timers, threads -------------------------------------------------------------
     def create_service(self, srv_type: str, srv_name: str, callback: Callable[..., Any]) -> _Service:

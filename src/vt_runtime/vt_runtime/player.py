@@ -71,6 +71,9 @@ class Player:
         self.skipped = 0
         self.decode_errors = 0
         self.read = 0  # messages taken from the bag so far (at most one lookahead ahead of the clock)
+        for name, topic in self.info.topics.items():  # its topics join the graph, as a bag player's publishers do
+            if wanted is None or name in wanted:
+                executor.bus.check_type(self._remap.get(name, name), topic.msgtype, f'bag {bag}')
         if recorder is not None:
             for name, topic in self.info.topics.items():
                 if wanted is None or name in wanted:

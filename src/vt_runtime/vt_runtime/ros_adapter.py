@@ -219,9 +219,14 @@ class RclpyContext:
         cls = import_type(msg_type)
         return _Publisher(self._node.create_publisher(cls, topic, to_qos_profile(qos)), cls)
 
-    def create_subscription(self, msg_type: str, topic: str, callback: Callable[[Any], None], qos: QoS) -> Any:
+    def create_subscription(self, msg_type: str, topic: str, callback: Callable[[Any], None], qos: QoS, *,
+                            raw: bool = False) -> Any:
         return self._node.create_subscription(import_type(msg_type), topic,
-                                              self._guarded(f'subscription {topic}', callback), to_qos_profile(qos))
+                                              self._guarded(f'subscription {topic}', callback), to_qos_profile(qos),
+                                              raw=raw)
+
+    def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        return [(name, list(types)) for name, types in self._node.get_topic_names_and_types()]
 
     # --- services ------------------------------------------------------------------------------
     def create_service(self, srv_type: str, srv_name: str, callback: Callable[[Any, Any], Any]) -> Any:

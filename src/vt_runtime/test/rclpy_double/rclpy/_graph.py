@@ -60,6 +60,16 @@ class Graph:
         return (publisher.topic_name == subscription.topic_name and publisher.msg_type is subscription.msg_type
                 and compatible(publisher.qos_profile, subscription.qos_profile))
 
+    def topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        """What discovery knows: every topic with an endpoint, with its types (sorted, as rcl returns)."""
+        from rclpy.serialization import type_name
+
+        with self.lock:
+            found: dict[str, set[str]] = collections.defaultdict(set)
+            for entity in (*self.publishers, *self.subscriptions):
+                found[entity.topic_name].add(type_name(entity.msg_type))
+        return [(topic, sorted(types)) for topic, types in sorted(found.items())]
+
     def matched_subscriptions(self, publisher: Any) -> list[Any]:
         with self.lock:
             return [s for s in self.subscriptions if self._matches(publisher, s)]

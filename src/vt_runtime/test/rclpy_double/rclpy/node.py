@@ -255,10 +255,13 @@ class Node:
                             event_callbacks: Any = None, qos_overriding_options: Any = None,
                             raw: bool = False) -> Subscription:
         subscription = Subscription(self._graph, msg_type, self.resolve_topic_name(topic), callback,
-                                    self._validate_qos_or_depth_parameter(qos_profile))
+                                    self._validate_qos_or_depth_parameter(qos_profile), raw=raw)
         self.subscriptions_.append(subscription)
         self._graph.add_subscription(subscription)
         return subscription
+
+    def get_topic_names_and_types(self, no_demangle: bool = False) -> list[tuple[str, list[str]]]:
+        return self._graph.topic_names_and_types()
 
     def create_client(self, srv_type: Any, srv_name: str, *, qos_profile: QoSProfile = qos_profile_services_default,
                       callback_group: Any = None) -> Client:

@@ -1,4 +1,4 @@
-"""rclpy/rclpy/subscription.py: Subscription(msg_type, topic_name, callback, qos_profile)."""
+"""rclpy/rclpy/subscription.py: Subscription(msg_type, topic_name, callback, qos_profile, raw)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from typing import Any
 
 class Subscription:
     def __init__(self, graph: Any, msg_type: type, topic: str, callback: Callable[[Any], Any],
-                 qos_profile: Any) -> None:
+                 qos_profile: Any, raw: bool = False) -> None:
         self._graph = graph
+        self.raw = raw
         self.msg_type = msg_type
         self._topic = topic
         self.callback = callback
@@ -24,6 +25,10 @@ class Subscription:
         return self._topic
 
     def _deliver(self, msg: Any) -> None:
+        if self.raw:  # what the middleware hands a raw=True subscription: the serialized message
+            from rclpy.serialization import serialize_message
+
+            msg = serialize_message(msg)
         self._queue.append(msg)
         if self._wake is not None:
             self._wake()

@@ -1,0 +1,232 @@
+"""Demonstration recording as a ROS node: raw streams of the live graph, one rosbag2 folder per episode.
+
+On the robot the cameras and the arm are driven by ROS nodes this process does not own
+(realsense2_camera, xarm_ros2), so the in-process recorder of ``vt-dataset record`` cannot tap
+them. This node records what a ROS graph carries, the way ``ros2 bag record`` does: it discovers
+topics (``get_topic_names_and_types`` every ``discovery_period_s``), subscribes to every raw
+stream with ``raw=True`` and writes the serialized CDR unchanged, so nothing is decoded on the
+image path. Raw streams are the types of :data:`vt_dataset.recorder.RAW_TYPES` (images,
+compressed images, camera_info, joint states, taxel arrays) minus overlay outputs and minus
+*normalized* taxel topics (told apart by the first message's ``normalized`` flag: normalized
+readings are derived, the paper records raw flux once). The ``topics`` parameter replaces the
+filter with an explicit list.
+
+Subscriptions are best-effort with a deep keep-last history: a best-effort request matches
+every publisher (a reliable one would miss best-effort camera streams), and the depth absorbs
+a burst of 30 Hz images while a chunk is written.
+
+Episodes open and close through ``std_srvs/Trigger`` services ``~/start`` and ``~/stop`` (and
+``~/toggle``, e.g. bound to a foot pedal); each episode is ``<output_dir>/episode_NNNN``
+(numbering continues after the folders already there) with ``task``, ``operator`` and
+``started_ns`` in its metadata's ``custom_data``; ``task`` and ``operator`` may change between
+episodes (``ros2 param set``). A chunk is closed at least every second, so a crash loses at most
+about a second; shutting the node down (Ctrl-C) finishes the open episode. Recording state and
+per-topic counts go out on ``/diagnostics``.
+
+    ros2 run vt_dataset episode_recorder --ros-args -p output_dir:=demos/cube -p task:="pick up the cube"
+    ros2 service call /vt_dataset_recorder/start std_srvs/srv/Trigger
+    ros2 service call /vt_dataset_recorder/stop std_srvs/srv/Trigger
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+from pathlib import Path
+from typing import Any
+
+from vt_dataset.recorder import DERIVED_TOPICS, RAW_TYPES, TAXELS, next_episode_index
+from vt_msgs_py.bag import BagWriter
+from vt_msgs_py.errors import VtError
+from vt_msgs_py.typestore import deserialize
+from vt_runtime.context import NodeContext, Parameter, QoS, Reliability, SetParametersResult
+from vt_runtime.diagnostics import DiagnosticsPublisher
+from vt_runtime.params import declare_params, param
+
+NODE_NAME = 'vt_dataset_recorder'
+#: best-effort (matches every publisher), keep-last 100: a second of 30 Hz images plus margin
+RECORDING_QOS = QoS(Reliability.BEST_EFFORT, depth=100)
+
+
+@dataclasses.dataclass(frozen=True)
+class Params:
+    output_dir: str = param('demos', 'folder that receives episode_NNNN rosbag2 folders', read_only=True)
+    task: str = param('', "the task demonstrated (custom_data 'task', the episode's prompt); required to start")
+    operator: str = param('', "who demonstrates (custom_data 'operator')")
+    topics: list[str] = param([], 'record exactly these topics; empty: every raw stream discovered', read_only=True)
+    discovery_period_s: float = param(1.0, 'how often to look for new topics, seconds', range=(0.1, 60.0),
+                                      read_only=True)
+    flush_period_s: float = param(1.0, 'close the open chunk at least this often: the most a crash loses, seconds',
+                                  range=(0.1, 60.0), read_only=True)
+
+
+class EpisodeRecorderNode:
+    """Subscribes raw to the graph's raw streams and writes the open episode (module docstring)."""
+
+    def __init__(self, ctx: NodeContext) -> None:
+        self.ctx = ctx
+        self.params = declare_params(ctx, Params)
+        self._log = ctx.get_logger()
+        self.output_dir = Path(self.params.output_dir)
+        self._task, self._operator = self.params.task, self.params.operator
+        ctx.add_on_set_parameters_callback(self._on_set)
+        self._explicit = frozenset(self.params.topics) or None
+        self._lock = threading.Lock()  # a service and a subscription may run on different threads
+        self._bag: BagWriter | None = None
+        self._types: dict[str, str] = {}
+        self._subscriptions: list[Any] = []
+        self._normalized: dict[str, bool] = {}
+        self.episode_counts: dict[str, int] = {}
+        self.episodes: list[Path] = []
+        self.write_errors = 0
+        for name in ('~/start', '~/stop', '~/toggle'):
+            ctx.create_service('std_srvs/srv/Trigger', name, self._trigger(name[2:]))
+        self._diagnostics = DiagnosticsPublisher(ctx, 'episode_recorder')
+        self.discover()
+        ctx.create_timer(self.params.discovery_period_s, self.discover)
+        ctx.create_timer(self.params.flush_period_s, self._flush)
+        self._report()
+
+    # --- discovery -----------------------------------------------------------------------------
+    def wants(self, topic: str, msg_type: str) -> bool:
+        """Is ``topic`` part of the raw record (before its first message says whether it is normalized)?"""
+        if self._explicit is not None:
+            return topic in self._explicit
+        return msg_type in RAW_TYPES and not DERIVED_TOPICS.search(topic)
+
+    def discover(self) -> None:
+        """Subscribe (raw) to every wanted topic that appeared since the last look."""
+        for topic, types in self.ctx.get_topic_names_and_types():
+            if topic in self._types or not types:
+                continue
+            if len(types) > 1:
+                self._log.warning(f'{topic} carries several types {types}: not recorded', once=True)
+                continue
+            msg_type = types[0]
+            if not self.wants(topic, msg_type):
+                continue
+            self._types[topic] = msg_type
+            self._subscriptions.append(self.ctx.create_subscription(
+                msg_type, topic, self._writer_for(topic, msg_type), RECORDING_QOS, raw=True))
+            self._log.info(f'recording {topic} ({msg_type})')
+
+    @property
+    def topics(self) -> dict[str, str]:
+        """Topic -> type of everything subscribed for recording."""
+        return dict(self._types)
+
+    def _writer_for(self, topic: str, msg_type: str) -> Any:
+        def on_message(data: bytes) -> None:
+            if msg_type == TAXELS and self._explicit is None and not self._raw_taxels(topic, data):
+                return
+            with self._lock:
+                if self._bag is None:
+                    return
+                try:
+                    self._bag.write_raw(topic, msg_type, data, self.ctx.now_ns())
+                except VtError as exc:  # one bad message must not end the episode
+                    self.write_errors += 1
+                    self._log.error(f'{topic}: not recorded: {exc}', throttle_duration_sec=5.0)
+                    return
+                self.episode_counts[topic] = self.episode_counts.get(topic, 0) + 1
+        return on_message
+
+    def _raw_taxels(self, topic: str, data: bytes) -> bool:
+        """A TaxelArray topic is recorded only if it carries raw readings (told by its first message)."""
+        known = self._normalized.get(topic)
+        if known is None:
+            try:
+                known = bool(deserialize(data, TAXELS).normalized)
+            except VtError as exc:
+                self._log.warning(f'{topic}: undecodable TaxelArray, not recorded: {exc}', throttle_duration_sec=5.0)
+                return False
+            self._normalized[topic] = known
+            if known:
+                self._log.info(f'{topic} carries normalized readings (derived): not recorded')
+        return not known
+
+    # --- episodes ------------------------------------------------------------------------------
+    @property
+    def recording(self) -> Path | None:
+        """The open episode's folder, if one is open."""
+        bag = self._bag
+        return bag.folder if bag is not None else None
+
+    def start(self) -> tuple[bool, str]:
+        with self._lock:
+            if self._bag is not None:
+                return False, f'already recording {self._bag.folder}'
+            if not self._task.strip():
+                return False, 'no task set: ros2 param set <node> task "pick up the cube"'
+            folder = self.output_dir / f'episode_{next_episode_index(self.output_dir):04d}'
+            custom = {'task': self._task, 'operator': self._operator, 'started_ns': str(self.ctx.now_ns()),
+                      'recorded_by': f'vt_dataset {self.ctx.name}'}
+            try:
+                bag = BagWriter(folder, custom_data=custom)
+                bag.open()
+            except VtError as exc:
+                return False, str(exc)
+            self._bag, self.episode_counts = bag, {}
+        self._log.info(f'recording {folder} (task {self._task!r})')
+        self._report()
+        return True, str(folder)
+
+    def stop(self) -> tuple[bool, str]:
+        with self._lock:
+            if self._bag is None:
+                return False, 'not recording'
+            bag, self._bag = self._bag, None
+            bag.finish()
+            self.episodes.append(bag.folder)
+        summary = f'{bag.folder}: {bag.message_count} messages on {len(self.episode_counts)} topics'
+        self._log.info(summary)
+        self._report()
+        return True, summary
+
+    def _trigger(self, action: str) -> Any:
+        def callback(request: Any, response: Any) -> Any:
+            if action == 'toggle':
+                ok, message = self.stop() if self._bag is not None else self.start()
+            else:
+                ok, message = self.start() if action == 'start' else self.stop()
+            response.success, response.message = ok, message
+            return response
+        return callback
+
+    def _flush(self) -> None:
+        with self._lock:
+            if self._bag is not None:
+                self._bag.flush()
+        self._report()
+
+    def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == 'task':
+                self._task = str(parameter.value)
+            elif parameter.name == 'operator':
+                self._operator = str(parameter.value)
+        return SetParametersResult(True)
+
+    def _report(self) -> None:
+        folder = self.recording
+        values: dict[str, Any] = {'episodes': len(self.episodes), 'topics': len(self._types),
+                                  'write_errors': self.write_errors}
+        values.update({f'messages {topic}': count for topic, count in sorted(self.episode_counts.items())})
+        if folder is None:
+            self._diagnostics.update('recording', 'OK', f'idle; {len(self._types)} raw topics seen', values)
+        elif not self.episode_counts:
+            self._diagnostics.update('recording', 'WARN', f'recording {folder.name}: no message yet', values)
+        else:
+            self._diagnostics.update('recording', 'OK', f'recording {folder.name}', values)
+
+    def shutdown(self) -> None:
+        """Finish the open episode: Ctrl-C keeps what was demonstrated."""
+        if self._bag is not None:
+            self.stop()
+        self._diagnostics.cancel()
+
+
+def main(args: list[str] | None = None) -> int:
+    from vt_runtime.ros_adapter import spin_node
+
+    return spin_node(EpisodeRecorderNode, NODE_NAME, args)
