@@ -117,7 +117,8 @@ def test_runtime_parameter_changes(bench_rig) -> None:
     assert ctx.set_parameters({'variant': 'multi_arrows'}).successful
     g.feed(300 * MS, taxels=1.0)
     short = image_to_numpy(g.out[FRONT_OUT][-1]).copy()
-    assert ctx.set_parameters({'lambda_': 0.05}).successful
+    assert ctx.set_parameters({'lambda': 0.05}).successful  # the paper's and the rig file's name
+    assert ctx.get_parameter('lambda') == 0.05
     g.feed(400 * MS, taxels=1.0)
     long = image_to_numpy(g.out[FRONT_OUT][-1]).copy()
     assert ctx.set_parameters({'sigma': 2.0}).successful

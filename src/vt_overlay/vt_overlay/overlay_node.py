@@ -18,7 +18,7 @@ Publishes (reliable, keep-last 5):
   * ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): per camera, what happened to the last
     frame and the counters.
 
-Parameters: see :class:`Params` (``variant``, ``sigma``, ``lambda_``, ``alpha`` and ``threshold``
+Parameters: see :class:`Params` (``variant``, ``sigma``, ``lambda``, ``alpha`` and ``threshold``
 default to the rig file's ``overlay`` block and change at runtime).
 """
 
@@ -38,7 +38,7 @@ from vt_overlay.renderers.tac_view import TacView
 from vt_overlay.rig import VARIANTS, CameraConfig, Rig, load_rig
 from vt_runtime.context import LATCHED, RELIABLE, SENSOR_DATA, NodeContext, Parameter, SetParametersResult
 from vt_runtime.diagnostics import DiagnosticsPublisher
-from vt_runtime.params import check_value, descriptor_for, param
+from vt_runtime.params import check_value, descriptor_for, field_names, param, parameter_name
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,7 +50,8 @@ class Params:
     # spatial scale of taxel positions
     sigma: float = param(1.0, "Spatial scale of taxel positions (default: the rig's overlay.sigma)", range=(0.001, 100.0))
     # metres of arrow per unit reading
-    lambda_: float = param(0.02, "Arrow length per unit reading, metres (default: the rig's overlay.lambda)", range=(0.0, 10.0))
+    lambda_: float = param(0.02, "Arrow length per unit reading, metres (default: the rig's overlay.lambda)",
+                           range=(0.0, 10.0), name='lambda')
     # layer opacity
     alpha: float = param(0.8, "Overlay layer opacity (default: the rig's overlay.alpha)", range=(0.0, 1.0))
     # binary variants: contact when |s| exceeds this
@@ -70,8 +71,9 @@ class Params:
 
 #: seconds after start at which inputs that never published are reported
 INPUT_CHECK_S = 5.0
-_RUNTIME = ('variant', 'sigma', 'lambda_', 'alpha', 'threshold', 'max_taxel_age', 'max_joint_age',
+_RUNTIME = ('variant', 'sigma', 'lambda', 'alpha', 'threshold', 'max_taxel_age', 'max_joint_age',
             'drop_unrendered', 'jpeg_quality')
+_FIELDS = field_names(Params)  # ROS name -> field ('lambda' -> 'lambda_')
 
 
 def declare_overlay_params(ctx: NodeContext) -> tuple[Params, Rig]:
@@ -95,13 +97,13 @@ def declare_overlay_params(ctx: NodeContext) -> tuple[Params, Rig]:
             continue
         default = defaults.get(name, field.default)
         descriptor = descriptor_for(Params, field)
-        value = ctx.declare_parameter(name, default, descriptor)
+        value = ctx.declare_parameter(parameter_name(field), default, descriptor)
         expected = expected_types[str(hints[name])]
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
-        reason = check_value(name, value, descriptor, expected)
+        reason = check_value(parameter_name(field), value, descriptor, expected)
         if reason:
-            raise ConfigError(f'node {ctx.name!r} parameters', name, reason.split(': ', 1)[1])
+            raise ConfigError(f'node {ctx.name!r} parameters', parameter_name(field), reason.split(': ', 1)[1])
         values[name] = value
     return Params(**values), rig
 
@@ -245,7 +247,7 @@ class OverlayNode:
     # --- parameters -----------------------------------------------------------------------------
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         """Apply runtime changes of the overlay parameters (names this node does not know pass)."""
-        updates = {c.name: c.value for c in changes if c.name in _RUNTIME}
+        updates = {_FIELDS[c.name]: c.value for c in changes if c.name in _RUNTIME}
         if not updates:
             return SetParametersResult(True)
         params = dataclasses.replace(self.params, **updates)

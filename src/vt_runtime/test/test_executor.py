@@ -247,3 +247,23 @@ def test_raw_subscription_gets_cdr_bytes_and_discovery_lists_every_endpoint():
     ex.spin()
     assert raw == [serialize(_string('hello'), STRING)]
     assert deserialize(raw[0], STRING).data == 'hello' and decoded == []
+
+
+def test_a_parameter_may_carry_a_name_its_field_cannot():
+    import dataclasses
+
+    from vt_runtime.params import declare_params, field_names, param, parameter_table
+
+    @dataclasses.dataclass(frozen=True)
+    class Params:
+        lambda_: float = param(0.02, 'arrow length per unit reading, metres', range=(0.0, 1.0), name='lambda')
+        sigma: float = param(1.0, 'grid scale')
+
+    ex = Executor()
+    ctx = ex.create_context('overlay', parameters={'lambda': 0.5})
+    values = declare_params(ctx, Params)
+    assert values.lambda_ == 0.5 and ctx.get_parameter('lambda') == 0.5
+    assert field_names(Params) == {'lambda': 'lambda_', 'sigma': 'sigma'}
+    assert '| `lambda` | float | `0.02` | [0, 1] |' in parameter_table(Params)
+    with pytest.raises(ConfigError, match='lambda'):
+        declare_params(ex.create_context('bad', parameters={'lambda': 5.0}), Params)

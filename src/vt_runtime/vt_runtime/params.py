@@ -30,6 +30,7 @@ def param(
     range: tuple[float, float] | None = None,  # noqa: A002 - mirrors ROS' FloatingPointRange
     step: float = 0,
     choices: tuple[str, ...] | None = None,
+    name: str | None = None,
 ) -> Any:
     """A dataclass field that is also a ROS parameter.
 
@@ -39,8 +40,12 @@ def param(
     :param range: inclusive ``(low, high)``; an int field gets an ``IntegerRange``.
     :param step: the range's step (0: any value in range).
     :param choices: allowed values of a string parameter.
+    :param name: the ROS parameter's name when it cannot be the field's: ``lambda`` is a Python
+        keyword, so the field ``lambda_`` declares the parameter ``lambda`` (as the paper and the
+        rig file call it).
     """
     descriptor = {
+        'name': name,
         'description': description,
         'read_only': read_only,
         'range': range,
@@ -58,6 +63,17 @@ def _field_types(cls: type) -> dict[str, Any]:
 
 def _is_int(annotation: Any) -> bool:
     return annotation is int
+
+
+def parameter_name(field: dataclasses.Field) -> str:
+    """The ROS name of a ``Params`` field (its own name unless :func:`param` was given ``name``)."""
+    meta = field.metadata.get(_DESCRIPTOR_KEY) or {}
+    return meta.get('name') or field.name
+
+
+def field_names(cls: type) -> dict[str, str]:
+    """ROS parameter name -> ``Params`` field name, for on-set callbacks that update the dataclass."""
+    return {parameter_name(f): f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
 
 
 def descriptor_for(cls: type, field: dataclasses.Field) -> ParameterDescriptor:
@@ -135,10 +151,11 @@ def declare_params(ctx: NodeContext, cls: type[T]) -> T:
     for field in dataclasses.fields(cls):  # type: ignore[arg-type]
         descriptor = descriptor_for(cls, field)
         default = field.default if field.default is not dataclasses.MISSING else field.default_factory()  # type: ignore[misc]
-        value = ctx.declare_parameter(field.name, default, descriptor)
-        reason = check_value(field.name, value, descriptor, hints[field.name])
+        name = parameter_name(field)
+        value = ctx.declare_parameter(name, default, descriptor)
+        reason = check_value(name, value, descriptor, hints[field.name])
         if reason:
-            raise ConfigError(f'node {ctx.name!r} parameters', field.name, reason.split(': ', 1)[1])
+            raise ConfigError(f'node {ctx.name!r} parameters', name, reason.split(': ', 1)[1])
         values[field.name] = list(value) if isinstance(value, tuple) else value
     return cls(**values)
 
@@ -162,5 +179,5 @@ def parameter_table(cls: type) -> str:
             constraint = ''
         if descriptor.read_only:
             constraint = (constraint + ' (read-only)').strip()
-        rows.append(f'| `{field.name}` | {type_name} | `{default!r}` | {constraint} | {descriptor.description} |')
+        rows.append(f'| `{parameter_name(field)}` | {type_name} | `{default!r}` | {constraint} | {descriptor.description} |')
     return '\n'.join(rows) + '\n'
