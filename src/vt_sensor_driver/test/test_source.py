@@ -163,3 +163,58 @@ def test_reconnects_to_a_pyserial_socket_url_when_the_peer_goes_away() -> None:
         reader.stop()
         thread.join(5.0)
         server.close()
+
+
+def _may_use_fifo(priority: int) -> bool:
+    """What the kernel will say: root has CAP_SYS_NICE; others need an rtprio limit."""
+    import resource
+
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= priority
+
+
+def test_realtime_priority_puts_the_reader_thread_under_sched_fifo() -> None:
+    feed = ByteFeed(read_timeout_s=0.01)
+    policies: list[int] = []
+    reader = ReconnectingReader(lambda: feed, lambda data, t: policies.append(os.sched_getscheduler(0)),
+                                realtime_priority=30)
+    reader.start()
+    try:
+        feed.push(b'x')
+        assert wait_for(lambda: policies)
+    finally:
+        reader.stop()
+    granted = _may_use_fifo(30)
+    assert reader.realtime is granted
+    assert policies[0] == (os.SCHED_FIFO if granted else os.SCHED_OTHER)  # the thread that read the bytes
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # only the reader thread, not the process
+
+
+def test_a_refused_realtime_priority_reads_at_normal_priority_and_says_why(tmp_path) -> None:
+    """In a child without the right: RLIMIT_RTPRIO 0, and as root also without CAP_SYS_NICE (setpriv)."""
+    import subprocess
+    import sys
+    import textwrap
+
+    script = textwrap.dedent('''
+        import logging, os, resource, sys, time
+        resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
+        logging.basicConfig(level=logging.WARNING, stream=sys.stdout, format='%(message)s')
+        from vt_sensor_driver.source import ReconnectingReader
+        from vt_sensor_driver.transport import ByteFeed
+        feed = ByteFeed(read_timeout_s=0.01)
+        got = []
+        reader = ReconnectingReader(lambda: feed, lambda data, t: got.append(os.sched_getscheduler(0)),
+                                    realtime_priority=50)
+        reader.start()
+        feed.push(b'x')
+        deadline = time.monotonic() + 3
+        while not got and time.monotonic() < deadline:
+            time.sleep(0.01)
+        reader.stop()
+        print('RESULT', reader.realtime, got == [os.SCHED_OTHER])
+    ''')
+    drop = ['setpriv', '--bounding-set', '-sys_nice'] if os.geteuid() == 0 else []  # util-linux, on every Debian
+    done = subprocess.run([*drop, sys.executable, '-c', script], capture_output=True, text=True, timeout=30, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert 'RESULT False True' in done.stdout  # refused, and the bytes were still read
+    assert 'realtime_priority 50 refused' in done.stdout and 'rtprio' in done.stdout

@@ -92,6 +92,10 @@ class Params:
                                        range=(0.001, 60.0), read_only=True)
     reconnect_backoff_max_s: float = param(2.0, 'longest wait between reopen attempts, s', range=(0.001, 600.0),
                                            read_only=True)
+    # real-time scheduling of the serial reader thread (byte-to-publish latency on a loaded PC)
+    realtime_priority: int = param(0, 'SCHED_FIFO priority of the serial reader thread, 1-99 (0: normal '
+                                      'scheduling; needs an rtprio limit or CAP_SYS_NICE)',
+                                   range=(0, 99), read_only=True)
     # zero service deadline
     zero_timeout_s: float = param(5.0, 'the zero service fails if no new baseline is in place by then, s',
                                   range=(0.01, 600.0))
@@ -167,6 +171,7 @@ class DriverNode:
             on_state=self._on_state,
             backoff_s=p.reconnect_backoff_s,
             backoff_max_s=max(p.reconnect_backoff_s, p.reconnect_backoff_max_s),
+            realtime_priority=p.realtime_priority,
         )
         self.reader.start()
 

@@ -19,7 +19,7 @@ STATUS_KEYS = (
     'connected', 'port', 'protocol', 'rate_hz', 'published', 'dropped', 'crc_failures', 'rejected',
     'resyncs', 'bytes_discarded', 'reconnects', 'failed_attempts', 'device_resets', 'clock_offset_s',
     'clock_drift_ppm', 'clock_resets', 'latency_ms', 'saturated', 'before_baseline', 'baseline',
-    'normalized', 'callback_errors',
+    'normalized', 'callback_errors', 'reader_scheduling',
 )
 
 
@@ -73,6 +73,8 @@ def _status(node: DriverNode, clock_offset_ns: int | None, lost_before: int) -> 
         'baseline': baseline,
         'normalized': node.normalizer.scale is not None,
         'callback_errors': reader.callback_errors,
+        'reader_scheduling': (f'SCHED_FIFO {reader.realtime_priority}' if reader.realtime
+                              else 'normal (realtime_priority refused)' if reader.realtime_priority else 'normal'),
     }
     for key, value in stats.items():
         if key.startswith('rejected.'):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import collections
 import logging
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -40,6 +41,10 @@ class ReconnectingReader:
     :param backoff_max_s: longest wait between attempts, seconds.
     :param on_idle: called after each read that timed out (optional; e.g. to expire requests).
     :param logger: where connection events are logged (default: this module's logger).
+    :param realtime_priority: run the reader thread under ``SCHED_FIFO`` at this priority (1-99),
+        so a frame is read the moment it arrives instead of when the scheduler gets round to it
+        (byte-to-publish p99 on a loaded PC); 0: normal scheduling. Needs ``CAP_SYS_NICE`` or an
+        ``rtprio`` limit; refused, the thread reads at normal priority and says so once.
     """
 
     def __init__(
@@ -51,6 +56,7 @@ class ReconnectingReader:
         backoff_max_s: float = 2.0,
         on_idle: Callable[[], None] | None = None,
         logger: logging.Logger | None = None,
+        realtime_priority: int = 0,
     ) -> None:
         if not (0 < backoff_s <= backoff_max_s):
             raise ValueError(f'need 0 < backoff_s <= backoff_max_s, got {backoff_s}, {backoff_max_s}')
@@ -61,6 +67,11 @@ class ReconnectingReader:
         self.backoff_s = backoff_s
         self.backoff_max_s = backoff_max_s
         self._log = logger or _LOG
+        if not 0 <= realtime_priority <= 99:
+            raise ValueError(f'realtime_priority must be 0 (off) or 1..99, got {realtime_priority}')
+        self.realtime_priority = realtime_priority
+        #: whether the reader thread got SCHED_FIFO (False when off or refused)
+        self.realtime = False
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.connected = False
@@ -97,6 +108,8 @@ class ReconnectingReader:
                 self._log.warning('reader thread did not stop within %.1f s', timeout_s)
 
     def _run(self) -> None:
+        if self.realtime_priority:
+            self._enter_realtime()
         backoff = self.backoff_s
         while not self._stop.is_set():
             source = self._make_source()
@@ -122,6 +135,19 @@ class ReconnectingReader:
             if delivered:
                 backoff = self.backoff_s
             backoff = self._wait(backoff)
+
+    def _enter_realtime(self) -> None:
+        """Put this thread (pid 0: the calling thread on Linux) under SCHED_FIFO, or say why not."""
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.realtime_priority))
+        except (AttributeError, OSError) as error:  # not Linux, or no CAP_SYS_NICE / rtprio limit
+            reason = getattr(error, 'strerror', None) or str(error)
+            self._log.warning('realtime_priority %d refused (%s): reading at normal priority; allow it with '
+                              "an rtprio limit ('@realtime - rtprio 99' in /etc/security/limits.conf) "
+                              'or CAP_SYS_NICE', self.realtime_priority, reason)
+            return
+        self.realtime = True
+        self._log.info('reader thread runs SCHED_FIFO at priority %d', self.realtime_priority)
 
     def _wait(self, backoff: float) -> float:
         """Wait ``backoff`` seconds (or until stop) before the next attempt; return the next backoff."""
