@@ -11,13 +11,14 @@ TESTS126 := src/vt_msgs_py/test src/vt_overlay/test
 PYTEST_ARGS ?=
 export MUJOCO_GL ?= egl
 
-.PHONY: help venv venv126 demo test test-numpy2 test-numpy126 lint bench sample clean
+.PHONY: help venv venv126 demo test test-numpy2 test-numpy126 lint bench sample lerobot-check clean
 
 help:
 	@echo "make demo   - set up and run the main job on the embedded default"
 	@echo "make test   - set up, lint and run the whole test suite (numpy 2, then numpy 1.26)"
 	@echo "make bench  - run the benchmarks in benchmarks/"
 	@echo "make sample - regenerate the sample recording under data/sample"
+	@echo "make lerobot-check - export data/sample and load it with real LeRobot 0.3.3 (v2.1; ~6 GB venv)"
 
 $(VENV)/.stamp: requirements/numpy2.txt requirements/openpi.txt $(wildcard src/*/setup.py)
 	$(PYTHON) -m venv $(VENV)
@@ -57,5 +58,9 @@ bench: venv
 sample: venv
 	$(VENV)/bin/python scripts/make_sample_recording.py -o data/sample --force
 
+# Not part of `make test`: a 5.7 GB torch + LeRobot venv (about 2 minutes cold), see requirements/lerobot.txt.
+lerobot-check: venv
+	bash scripts/lerobot_check.sh .venv-lerobot
+
 clean:
-	rm -rf $(VENV) $(VENV126) out .pytest_cache
+	rm -rf $(VENV) $(VENV126) .venv-lerobot out .pytest_cache
