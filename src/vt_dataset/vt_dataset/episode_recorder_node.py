@@ -37,6 +37,7 @@ from typing import Any
 
 from vt_dataset.recorder import DERIVED_TOPICS, RAW_TYPES, TAXELS, next_episode_index
 from vt_msgs_py.bag import BagWriter
+from vt_msgs_py.bag.background import BackgroundBagWriter
 from vt_msgs_py.errors import VtError
 from vt_msgs_py.typestore import deserialize
 from vt_runtime.context import NodeContext, Parameter, QoS, Reliability, SetParametersResult
@@ -72,13 +73,15 @@ class EpisodeRecorderNode:
         ctx.add_on_set_parameters_callback(self._on_set)
         self._explicit = frozenset(self.params.topics) or None
         self._lock = threading.Lock()  # a service and a subscription may run on different threads
-        self._bag: BagWriter | None = None
+        self._bag: BackgroundBagWriter | None = None
         self._types: dict[str, str] = {}
         self._subscriptions: list[Any] = []
         self._normalized: dict[str, bool] = {}
         self.episode_counts: dict[str, int] = {}
         self.episodes: list[Path] = []
         self.write_errors = 0
+        #: messages lost to a full writer queue or a failing disk, all episodes
+        self.dropped = 0
         for name in ('~/start', '~/stop', '~/toggle'):
             ctx.create_service('std_srvs/srv/Trigger', name, self._trigger(name[2:]))
         self._diagnostics = DiagnosticsPublisher(ctx, 'episode_recorder')
@@ -123,7 +126,8 @@ class EpisodeRecorderNode:
                 if self._bag is None:
                     return
                 try:
-                    self._bag.write_raw(topic, msg_type, data, self.ctx.now_ns())
+                    if not self._bag.write_raw(topic, msg_type, data, self.ctx.now_ns()):
+                        return  # the writer is behind (a full queue): dropped, counted by the writer
                 except VtError as exc:  # one bad message must not end the episode
                     self.write_errors += 1
                     self._log.error(f'{topic}: not recorded: {exc}', throttle_duration_sec=5.0)
@@ -162,10 +166,11 @@ class EpisodeRecorderNode:
             custom = {'task': self._task, 'operator': self._operator, 'started_ns': str(self.ctx.now_ns()),
                       'recorded_by': f'vt_dataset {self.ctx.name}'}
             try:
-                bag = BagWriter(folder, custom_data=custom)
-                bag.open()
+                writer = BagWriter(folder, custom_data=custom)
+                writer.open()
             except VtError as exc:
                 return False, str(exc)
+            bag = BackgroundBagWriter(writer)  # compression and disk writes off the callback thread
             self._bag, self.episode_counts = bag, {}
         self._log.info(f'recording {folder} (task {self._task!r})')
         self._report()
@@ -176,10 +181,16 @@ class EpisodeRecorderNode:
             if self._bag is None:
                 return False, 'not recording'
             bag, self._bag = self._bag, None
-            bag.finish()
+            try:
+                bag.finish()
+                problem = ''
+            except (VtError, OSError) as exc:  # the folder keeps what reached the disk
+                problem = f'; ended with an error: {exc}'
             self.episodes.append(bag.folder)
-        summary = f'{bag.folder}: {bag.message_count} messages on {len(self.episode_counts)} topics'
-        self._log.info(summary)
+            self.dropped += bag.dropped
+        summary = (f'{bag.folder}: {bag.message_count} messages on {len(self.episode_counts)} topics'
+                   + (f', {bag.dropped} dropped' if bag.dropped else '') + problem)
+        (self._log.error if problem or bag.dropped else self._log.info)(summary)
         self._report()
         return True, summary
 
@@ -209,10 +220,17 @@ class EpisodeRecorderNode:
 
     def _report(self) -> None:
         folder = self.recording
+        bag = self._bag
         values: dict[str, Any] = {'episodes': len(self.episodes), 'topics': len(self._types),
-                                  'write_errors': self.write_errors}
+                                  'write_errors': self.write_errors,
+                                  'dropped': self.dropped + (bag.dropped if bag is not None else 0),
+                                  'writer_backlog_bytes': bag.queued_bytes if bag is not None else 0}
         values.update({f'messages {topic}': count for topic, count in sorted(self.episode_counts.items())})
-        if folder is None:
+        if values['dropped'] or self.write_errors:
+            self._diagnostics.update('recording', 'WARN', f"{values['dropped']} message(s) dropped, "
+                                     f'{self.write_errors} not recordable' + (f'; recording {folder.name}' if folder else ''),
+                                     values)
+        elif folder is None:
             self._diagnostics.update('recording', 'OK', f'idle; {len(self._types)} raw topics seen', values)
         elif not self.episode_counts:
             self._diagnostics.update('recording', 'WARN', f'recording {folder.name}: no message yet', values)

@@ -4,7 +4,9 @@ The recorder is an executor tap: it sees each message when it is delivered, at i
 the executor's clock, so the bag's log times are the replay's clock (the source bag's clock
 when replaying, the wall clock in real time). Messages that a :class:`~vt_runtime.player.Player`
 injects unchanged are written from their original CDR bytes (no re-serialization), and topics
-nobody subscribes to are copied raw without ever being decoded.
+nobody subscribes to are copied raw without ever being decoded. Compression and disk writes run
+on a writer thread (:class:`~vt_msgs_py.bag.background.BackgroundBagWriter`), so a slow disk
+never delays the graph's callbacks; what a full queue or a failing disk drops is counted.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from typing import Any
 from rosbags.interfaces import Qos
 
 from vt_msgs_py.bag import BagWriter, make_qos
+from vt_msgs_py.bag.background import BackgroundBagWriter
 from vt_msgs_py.errors import VtError
 from vt_runtime.context import Durability, QoS, Reliability
 
@@ -62,8 +65,9 @@ class Recorder:
     def __init__(self, executor: Any, folder: str | os.PathLike[str], *, topics: Iterable[str] | None = None,
                  exclude: Iterable[str] = (), **writer_options: Any) -> None:
         self.folder = Path(folder)
-        self._writer = BagWriter(self.folder, **writer_options)
-        self._writer.open()
+        writer = BagWriter(self.folder, **writer_options)
+        writer.open()  # the folder exists (or the error is raised) before the first message
+        self._writer = BackgroundBagWriter(writer)
         self._executor = executor
         self._only = frozenset(topics) if topics is not None else None
         self._exclude = frozenset(exclude)
@@ -132,6 +136,11 @@ class Recorder:
     def message_count(self) -> int:
         return self._writer.message_count
 
+    @property
+    def dropped(self) -> int:
+        """Messages lost to a full writer queue or a failing disk (logged as they happen)."""
+        return self._writer.dropped
+
     def set_custom_data(self, key: str, value: str) -> None:
         self._writer.set_custom_data(key, value)
 
@@ -142,7 +151,12 @@ class Recorder:
                 return
             self._finished = True
             self._raw.clear()
-        self._writer.finish()
+        try:
+            self._writer.finish()
+        except (VtError, OSError) as exc:  # the bag keeps what reached the disk; say what was lost
+            self.errors += 1
+            _LOG.error('%s: recording ended with an error (%d message(s) dropped): %s', self.folder,
+                       self._writer.dropped, exc)
 
     def __enter__(self) -> Recorder:
         return self

@@ -210,6 +210,14 @@ class BagWriter:
         :param publish_time_ns: publish time, int nanoseconds; default ``log_time_ns``.
         :raises BagError: the message does not serialize as ``msgtype``.
         """
+        msgtype, data = self.serialize(topic, msg, msgtype)
+        self.write_raw(topic, msgtype, data, log_time_ns, publish_time_ns)
+
+    def serialize(self, topic: str, msg: Any, msgtype: str | None = None) -> tuple[str, bytes]:
+        """``(msgtype, CDR bytes)`` of a typestore dataclass, as :meth:`write` would write it.
+
+        :raises BagError: naming the bag and topic, when ``msg`` does not serialize as ``msgtype``.
+        """
         msgtype = msgtype or getattr(msg, '__msgtype__', None)
         if not msgtype:
             raise ValueError(f'{topic}: cannot tell the type of {type(msg).__name__}; pass msgtype')
@@ -225,7 +233,7 @@ class BagWriter:
             struct.error,
         ) as exc:
             raise BagError(f'{self.path}: {topic}: cannot serialize as {msgtype}: {exc!r}') from None
-        self.write_raw(topic, msgtype, data, log_time_ns, publish_time_ns)
+        return msgtype, data
 
     def write_raw(
         self,
@@ -242,8 +250,8 @@ class BagWriter:
         :param publish_time_ns: publish time, int nanoseconds; default ``log_time_ns``.
         """
         self._check_open()
-        log_time = _stamp('log_time_ns', log_time_ns)
-        publish_time = log_time if publish_time_ns is None else _stamp('publish_time_ns', publish_time_ns)
+        log_time = checked_stamp('log_time_ns', log_time_ns)
+        publish_time = log_time if publish_time_ns is None else checked_stamp('publish_time_ns', publish_time_ns)
         if not isinstance(data, (bytes, bytearray, memoryview)) or len(data) < 4:
             raise BagError(
                 f'{self.path}: {topic}: data must be CDR bytes (>= 4 with the header), '
@@ -336,7 +344,7 @@ class BagWriter:
             raise BagError(f'{self.path}: the bag is finished; nothing more can be written to it')
 
 
-def _stamp(field: str, value: Any) -> int:
+def checked_stamp(field: str, value: Any) -> int:
     """An MCAP timestamp: an integer number of nanoseconds in [0, 2**64)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 0 <= int(value) < _UINT64:
         raise ValueError(f'{field} must be an int of nanoseconds in [0, 2**64), got {value!r}')
