@@ -4,9 +4,11 @@ Reading (:func:`open_bag`, :func:`bag_info`, :func:`bag_topics`) accepts a rosba
 bare ``.mcap`` or a binary stream and yields :class:`BagMessage` tuples in log-time order in
 constant memory; a recording cut short by a crash reads up to its last complete chunk with one
 :class:`BagTruncatedWarning`. Writing (:class:`BagWriter`) produces a rosbag2 folder
-(``metadata.yaml`` version 9 + ``.mcap``) exactly as Jazzy's recorder lays it out.
+(``metadata.yaml`` version 9 + ``.mcap``) exactly as Jazzy's recorder lays it out;
+:class:`BackgroundBagWriter` does the same from a thread of its own, for live recorders.
 """
 
+from vt_msgs_py.bag.background import BackgroundBagWriter
 from vt_msgs_py.bag.message import BagMessage, ForeignBagMessage, decode_message
 from vt_msgs_py.bag.metadata import (
     METADATA_FILE,
@@ -26,6 +28,7 @@ __all__ = [
     'DEFAULT_CHUNK_SIZE',
     'DEFAULT_RECORD_SIZE_LIMIT',
     'METADATA_FILE',
+    'BackgroundBagWriter',
     'BagInfo',
     'BagMessage',
     'BagMetadata',
