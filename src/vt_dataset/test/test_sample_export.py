@@ -103,3 +103,16 @@ def test_frames_are_the_replayed_overlays_as_the_bridge_sees_them(datasets, tmp_
         video = iio.imread(datasets[0] / f'avg_arrow/videos/chunk-000/{key}/episode_000000.mp4').astype(int)
         assert np.abs(video - npz[key]).mean() < 3.0
     assert str(npz['prompt']) == TASK
+
+
+def test_proprio_export_starts_once_the_post_hoc_baseline_is_in(tmp_path: Path):
+    """With --baseline-samples the first normalized sample comes 5 raw samples (100 ms) in: the
+    contact-wrench state exists only from then, so the control grid starts there instead of failing."""
+    opts = dataclasses.replace(OPTIONS, schema='visible_touch_xarm_proprio', variants=('none',), fmt='npz')
+    scan = scan_one(opts, str(SAMPLE))
+    assert not isinstance(scan, str), scan
+    first_raw = min(m.log_time_ns for m in open_bag(SAMPLE, topics=['/vt/taxels/raw']))
+    assert scan.grid_ns[0] >= first_raw + 4 * 20_000_000  # after the baseline's samples (50 Hz)
+    assert scan.wrench is not None and np.isfinite(scan.wrench).all()
+    export([SAMPLE], opts, tmp_path / 'npz', jobs=1, progress=False)
+    assert any((tmp_path / 'npz').rglob('*.npz'))

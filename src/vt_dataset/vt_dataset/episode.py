@@ -254,6 +254,10 @@ def scan_episode(
         if not stamps:
             raise DatasetError(f'{source}: no frames on camera topic {topic}')
         spans.append((topic, np.sort(np.asarray(stamps, dtype=np.int64))))
+    if taxels.wrench_spec is not None:  # the state needs a normalized sample at every tick: none
+        if not taxels.stamps:           # exists before the baseline is in, so the grid starts after it
+            raise DatasetError(f'{source}: contact_wrench: no normalized sample on {taxels.topic or "a taxel topic"}')
+        spans.append(('contact_wrench', np.sort(np.asarray(taxels.stamps, dtype=np.int64))))
     start = max(int(s[0]) for _, s in spans)
     end = min(int(s[-1]) for _, s in spans)
     grid = control_grid(start, end, fps)
