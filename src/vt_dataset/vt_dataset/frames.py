@@ -69,7 +69,7 @@ def _plain_frames(source: str, rig: Rig, wanted: Mapping[str, set[int]]) -> Iter
         counts[msg.topic] += 1
         if ordinal in wanted[msg.topic]:
             stamp = header_stamp_ns(msg.msgtype, msg.data, msg.log_time_ns)
-            yield DrawnFrame(msg.topic, cameras[msg.topic], ordinal, stamp, msg.log_time_ns, msg.decode(), None, {}, {})
+            yield DrawnFrame(msg.topic, cameras[msg.topic], ordinal, stamp, msg.log_time_ns, msg.decode())
 
 
 def render_episode(

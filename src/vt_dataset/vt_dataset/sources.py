@@ -15,8 +15,8 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from vt_dataset.gripper import GripperConfig
-from vt_dataset.overlay_replay import TaxelSource
 from vt_msgs_py.convert import stamp_to_ns
+from vt_overlay.replay_source import TaxelSource
 
 #: Types whose first field is ``std_msgs/Header``.
 HEADER_TYPES = frozenset({
@@ -33,7 +33,7 @@ class StreamConfig:
     :param joint_state_topic: sensor_msgs/JointState topic (arm and gripper, merged by name).
     :param joint_names: JointState name -> URDF joint name renames (the rig's ``joint_names``).
     :param taxel_source: ``(topics of a recording, its name) -> TaxelSource``: which taxel topic
-        is read and how it is normalized (:func:`vt_dataset.overlay_replay.taxel_source` bound to
+        is read and how it is normalized (:func:`vt_overlay.replay_source.taxel_source` bound to
         the rig, ``--scale`` and ``--baseline-samples``); ``None``: taxels are not read.
     :param ee_pose_topic: geometry_msgs/PoseStamped of the end effector in the base frame, used
         instead of forward kinematics when set.

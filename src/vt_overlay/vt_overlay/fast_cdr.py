@@ -7,8 +7,10 @@ overlay itself costs per frame. These readers walk the little-endian CDR layout 
 relative to the end of the 4-byte encapsulation header, as rosbag2 stores it) and hand the
 values to the same converters as a decoded message would (:func:`vt_msgs_py.convert.taxels_to_numpy`,
 :meth:`~vt_overlay.joint_tracker.JointTracker.update`), so every check on the values stays in
-one place. A big-endian payload returns ``None`` (the caller decodes it the slow way); truncated
-or inconsistent bytes raise :class:`~vt_msgs_py.errors.ConversionError` with the byte offset.
+one place; :func:`header_stamp_ns` reads only a message's header stamp (a taxel sample that is
+never the nearest one to a frame is never decoded). A big-endian payload returns ``None`` (the
+caller decodes it the slow way); truncated or inconsistent bytes raise
+:class:`~vt_msgs_py.errors.ConversionError` with the byte offset.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from vt_msgs_py.errors import ConversionError
 
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
+_STAMP_BE = struct.Struct('>iI')
 #: a JointState name or a pad name longer than this is a corrupt length field, not a name.
 MAX_STRING = 1 << 16
 
@@ -82,6 +85,21 @@ class _Reader:
         out = np.frombuffer(self.data, '<f8', count, self.off)
         self.off += 8 * count
         return out
+
+
+def header_stamp_ns(data: bytes | bytearray | memoryview, what: str) -> int:
+    """``header.stamp`` (ns) of a CDR message whose first field is a Header, in either byte order.
+
+    Replay needs only the stamp of most messages it holds (every camera frame until it is drawn,
+    every taxel sample that is never the nearest one): bytes 4-12, without decoding the rest.
+
+    :param what: the message type, named in the error.
+    :raises ConversionError: fewer than 12 bytes.
+    """
+    if len(data) < 12:
+        raise ConversionError(f'{what} CDR: truncated: {len(data)} bytes, the header stamp ends at byte 12')
+    sec, nsec = _STAMP.unpack_from(data, 4) if data[1] == 1 else _STAMP_BE.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nsec
 
 
 class JointPositions(NamedTuple):

@@ -150,8 +150,9 @@ class RawImageCdr:
             raise ConversionError(f'Image CDR: step {step} is shorter than a row of {width} pixels ({encoding})')
         return cls(sec * 1_000_000_000 + nsec, frame_id, height, width, encoding, step, off)
 
-    def pixels(self, buffer: bytearray) -> np.ndarray:
-        """A writable (H, W[, C]) view of the pixels inside ``buffer`` (a copy of the message bytes)."""
+    def pixels(self, buffer: bytes | bytearray) -> np.ndarray:
+        """A (H, W[, C]) view of the pixels inside ``buffer``: writable in a bytearray copy of the
+        message bytes, read-only in the recorded bytes themselves."""
         channels, dtype = IMAGE_ENCODINGS[self.encoding]
         arr = np.ndarray(
             shape=(self.height, self.width, channels),

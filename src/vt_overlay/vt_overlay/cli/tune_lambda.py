@@ -28,8 +28,9 @@ from vt_msgs_py.convert import camera_info_to_intrinsics
 from vt_msgs_py.errors import VtError
 from vt_overlay.fast_cdr import recorded_joints, recorded_taxels
 from vt_overlay.kinematics import JointStateError, RobotModel
-from vt_overlay.normalize import Normalizer, load_scale
+from vt_overlay.normalize import Normalizer
 from vt_overlay.overlay_engine import OverlayEngine
+from vt_overlay.replay_source import taxel_source
 from vt_overlay.rig import Rig, load_rig
 
 SUMMARY = 'propose lambda and the binbars scale from recordings'
@@ -53,18 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _taxel_source(rig: Rig, bag: Path, scale: Path | None) -> tuple[str, Normalizer | None]:
-    topics = bag_info(bag).topics
-    topic = rig.sensor.taxel_topic
-    if topic in topics and scale is None:
-        return topic, None
-    raw = topic if topic.endswith('/raw') else f'{topic}/raw'
-    scale_file = scale or rig.sensor.scale_file
-    if raw in topics and scale_file is not None:
-        names = [p.name for p in rig.sensor.pads]
-        return raw, Normalizer(load_scale(scale_file, names, rig.sensor.taxels_per_pad), names)
-    if topic in topics:
-        return topic, None
-    raise VtError(f'{bag}: no {topic} (or {raw} with a scale file) to tune from')
+    """Replay's taxel source (:func:`vt_overlay.replay_source.taxel_source`); tuning needs taxels."""
+    source = taxel_source(rig, bag_info(bag).topics, str(bag), scale)
+    if source.topic is None:
+        raise VtError(f'{bag}: no {rig.sensor.taxel_topic} (or its /raw with a scale file) to tune from')
+    return source.topic, source.normalizer()
 
 
 def collect(cfg: TuneConfig, rig: Rig) -> tuple[np.ndarray, np.ndarray, dict[str, list[float]], dict[str, tuple[float, int]]]:
