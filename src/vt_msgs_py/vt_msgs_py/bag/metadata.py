@@ -142,6 +142,10 @@ def write_metadata(meta: BagMetadata, folder: str | os.PathLike[str]) -> Path:
     return path
 
 
+#: libyaml's safe loader when PyYAML was built with it (every wheel is): ~10x PyYAML's Python one
+_SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
 def read_metadata(path: str | os.PathLike[str]) -> BagMetadata:
     """Parse a ``metadata.yaml`` of any version rosbag2 or rosbags wrote (1 to 9).
 
@@ -153,7 +157,7 @@ def read_metadata(path: str | os.PathLike[str]) -> BagMetadata:
     if path.is_dir():
         path = path / METADATA_FILE
     try:
-        doc = yaml.safe_load(path.read_text(encoding='utf-8'))
+        doc = yaml.load(path.read_text(encoding='utf-8'), Loader=_SAFE_LOADER)
     except (OSError, UnicodeDecodeError) as exc:
         raise BagError(f'{path}: cannot read: {exc}') from None
     except yaml.YAMLError as exc:
