@@ -47,8 +47,9 @@ from openpi_client.image_tools import resize_with_pad
 from vt_dataset.export import ExportOptions, export, scan_one
 from vt_msgs_py.bag import open_bag
 from vt_msgs_py.convert import camera_info_to_intrinsics, compressed_to_numpy, image_to_numpy, taxels_to_numpy
+from vt_msgs_py.scale_file import load_scale
 from vt_overlay.kinematics import RobotModel
-from vt_overlay.normalize import Normalizer, load_scale
+from vt_overlay.normalize import Normalizer
 from vt_overlay.overlay_engine import OverlayEngine
 from vt_overlay.rig import load_rig
 
@@ -74,7 +75,7 @@ def naive_export(paths: list[Path], out: Path, options: ExportOptions) -> int:
     rig = load_rig(RIG)
     robot = RobotModel.from_file(rig.robot.urdf)
     names = [p.name for p in rig.sensor.pads]
-    scale = load_scale(SCALE, names, rig.sensor.taxels_per_pad)
+    _, scale = load_scale(SCALE, names, rig.sensor.taxels_per_pad)
     cams = {c.image_topic: c for c in rig.cameras}
     infos = {c.info_topic: c.name for c in rig.cameras}
     written = 0

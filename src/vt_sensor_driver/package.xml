@@ -17,7 +17,6 @@
   <exec_depend>vt_runtime</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>ament_flake8</test_depend>

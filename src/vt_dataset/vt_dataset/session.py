@@ -1,15 +1,13 @@
 """A recording session: a graph file run by vt_runtime, its raw streams recorded per episode.
 
-The graph is loaded, validated and spawned exactly as ``vt-graph run`` does it (vt_runtime's
-:func:`~vt_runtime.graph.load_graph`, :func:`~vt_runtime.graph.parse_param_overrides`, each node
-spec's ``load_class`` / ``resolved_parameters`` / ``remap_rules`` on a fresh
-:class:`~vt_runtime.executor.Executor`), optionally with a bag played into it by vt_runtime's
-:class:`~vt_runtime.player.Player`; episodes are written by vt_runtime's recorder through
-:class:`~vt_dataset.recorder.EpisodeRecorder`. The clock is the graph's (``realtime: true``, or
-``--realtime``): the wall clock on the robot, the bag's as fast as possible when replaying.
-
-``vt_runtime.cli.graph_run.run_graph`` builds its executor and recorder inside one call with no
-hook for another recorder, so its few lines of spawning and spinning are repeated here.
+The graph is loaded, validated, given its executor and spawned by the function ``vt-graph run``
+uses, :func:`vt_runtime.graph_start.prepare_graph` (the per-episode recorder attaches between
+building the executor and spawning the nodes, as ``vt-graph run``'s whole-graph recorder does),
+optionally with a bag played into it by vt_runtime's :class:`~vt_runtime.player.Player`;
+episodes are written by vt_runtime's recorder through :class:`~vt_dataset.recorder.EpisodeRecorder`.
+The clock is the graph's (``realtime: true``, or ``--realtime``): the wall clock on the robot,
+the bag's as fast as possible when replaying. The spinning is this module's own: a session also
+ends after ``--episodes`` episodes.
 """
 
 from __future__ import annotations
@@ -22,10 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from vt_dataset.recorder import EpisodeRecorder
-from vt_msgs_py.bag import bag_info
 from vt_msgs_py.errors import ConfigError
-from vt_runtime.executor import Executor
-from vt_runtime.graph import Graph, load_graph, parse_param_overrides
+from vt_runtime.graph import Graph
+from vt_runtime.graph_start import prepare_graph
 from vt_runtime.player import Player
 
 _LOG = logging.getLogger('vt.dataset.session')
@@ -83,26 +80,15 @@ class Session:
         if config.episodes is not None and config.episodes < 1:
             raise ConfigError('--episodes', '', f'{config.episodes!r} is not >= 1')
         self.config = config
-        self.graph = load_graph(config.graph)
-        overrides = parse_param_overrides(list(config.params), self.graph)
-        self.realtime = self.graph.needs_realtime if config.realtime is None else config.realtime
-        info = bag_info(config.bag) if config.bag is not None else None
-        if info is None and config.duration_s is None and not self.realtime:
-            raise ConfigError('--duration', '', 'without --bag a graph on the simulated clock needs --duration '
-                              '(its timers would run forever)')
-        self.executor = Executor(realtime=self.realtime,
-                                 start_ns=info.start_ns if info is not None and not self.realtime else 0)
+        prepared = prepare_graph(config.graph, config.params, config.realtime, config.bag, config.duration_s)
+        self.graph, self.realtime, self.executor = prepared.graph, prepared.realtime, prepared.executor
         self.recorder = EpisodeRecorder(config.output, config.task, config.operator, config.topics,
                                         {'graph': self.graph.path.name, 'recorded_by': 'vt-dataset record'})
         self.ctx = self.recorder.attach(self.executor, config.name)
         self.nodes: dict[str, Any] = {}
         self.player: Player | None = None
         try:
-            for index, spec in enumerate(self.graph.nodes):
-                _LOG.info('starting %s (%s/%s)', spec.fully_qualified_name, spec.package, spec.executable)
-                self.nodes[spec.fully_qualified_name] = self.executor.spawn(
-                    spec.load_class(), spec.name, spec.namespace, spec.resolved_parameters(overrides.get(index)),
-                    spec.remap_rules())
+            self.nodes = prepared.spawn()
             if config.bag is not None:
                 self.player = Player(self.executor, config.bag, recorder=self.recorder)  # type: ignore[arg-type]
         except BaseException:

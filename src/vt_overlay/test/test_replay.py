@@ -14,7 +14,8 @@ from rosbags.highlevel import AnyReader
 from vt_msgs_py.bag import BagWriter, bag_info, open_bag
 from vt_msgs_py.convert import taxels_to_numpy
 from vt_msgs_py.errors import ConfigError
-from vt_overlay.normalize import Normalizer, load_scale
+from vt_msgs_py.scale_file import load_scale
+from vt_overlay.normalize import Normalizer
 from vt_overlay.replay import ReplayJob, output_folders, replay_job
 from vt_overlay.replay_runner import run_replay
 
@@ -107,7 +108,7 @@ def test_raw_only_recordings_are_normalized_with_the_scale_file(tmp_path: Path) 
     stats = replay_job(ReplayJob(raw, {'avg_arrow': tmp_path / 'b'}, RIG, scale=SAMPLE / 'scale.yaml'))
     assert stats.drawn == 90 and stats.markers_only == 0
     # the normalizer reproduces what the recording's driver published on /vt/taxels
-    scale = load_scale(SAMPLE / 'scale.yaml', ['left', 'right'], 9)
+    _, scale = load_scale(SAMPLE / 'scale.yaml', ['left', 'right'], 9)
     norm = Normalizer(scale, ['left', 'right'])
     raw_frames = [taxels_to_numpy(m.decode()) for m in open_bag(SAMPLE, '/vt/taxels/raw')]
     published = [taxels_to_numpy(m.decode()) for m in open_bag(SAMPLE, '/vt/taxels')]

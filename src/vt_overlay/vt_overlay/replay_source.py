@@ -5,9 +5,9 @@ Post-hoc overlays must be the same frames whoever draws them (``vt-overlay repla
 is made here, once: the rig's normalized ``taxel_topic`` when the recording has it and no
 explicit scale is given; otherwise ``<topic>/raw``, normalized as the driver does
 (:class:`~vt_overlay.normalize.Normalizer`) with the scale file (``--scale``, else the rig's
-``sensor.scale_file``) and a baseline of the first ``baseline_samples`` raw samples (never drawn);
-a recording with no taxels at all is drawn with position markers only, and one with only raw
-taxels and no scale file anywhere is refused.
+``sensor.scale_file``; read by :func:`vt_msgs_py.scale_file.load_scale`) and a baseline of the
+first ``baseline_samples`` raw samples (never drawn); a recording with no taxels at all is drawn
+with position markers only, and one with only raw taxels and no scale file anywhere is refused.
 """
 
 from __future__ import annotations
@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.scale_file import load_scale
 from vt_overlay.kinematics import RobotModel
-from vt_overlay.normalize import Normalizer, load_scale
+from vt_overlay.normalize import Normalizer
 from vt_overlay.rig import Rig
 
 _log = logging.getLogger(__name__)
@@ -74,7 +75,7 @@ def taxel_source(rig: Rig, topics: Collection[str], source: str, scale: str | Pa
         raise ConfigError(source, raw, f'the recording has only raw taxels: give --scale FILE '
                                        f'or sensor.scale_file in {rig.source.name}')
     names = [p.name for p in rig.sensor.pads]
-    return TaxelSource(raw, load_scale(scale_file, names, rig.sensor.taxels_per_pad), tuple(names),
+    return TaxelSource(raw, load_scale(scale_file, names, rig.sensor.taxels_per_pad)[1], tuple(names),
                        int(baseline_samples))
 
 

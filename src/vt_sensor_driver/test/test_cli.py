@@ -16,10 +16,10 @@ import pytest
 
 from vt_msgs_py.bag import BagTruncatedWarning, BagWriter, bag_info, open_bag
 from vt_msgs_py.convert import numpy_to_taxels, taxels_to_numpy
+from vt_msgs_py.scale_file import load_scale
 from vt_sensor_driver.cli import main as vt_sensor
 from vt_sensor_driver.fake_device import FakeDevice
 from vt_sensor_driver.protocols import make_parser
-from vt_sensor_driver.scale_file import load_scale
 from vt_sensor_driver.transport import SerialTransport
 
 BIN = Path(sys.executable).parent

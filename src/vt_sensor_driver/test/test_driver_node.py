@@ -9,12 +9,12 @@ import pytest
 
 from vt_msgs_py.convert import stamp_to_ns, taxels_to_numpy
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.scale_file import write_scale
 from vt_msgs_py.typestore import msg_class
 from vt_runtime.executor import Executor
 from vt_runtime.params import parameter_table
 from vt_sensor_driver.driver_node import DriverNode, Params, resolve_frame_ids
 from vt_sensor_driver.protocols.vt1 import encode_frame
-from vt_sensor_driver.scale_file import write_scale
 from vt_sensor_driver.transport import ByteFeed
 
 README = Path(__file__).resolve().parents[1] / 'README.md'

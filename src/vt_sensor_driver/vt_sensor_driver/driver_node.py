@@ -34,6 +34,7 @@ import numpy as np
 
 from vt_msgs_py.convert import numpy_to_taxels
 from vt_msgs_py.errors import ConfigError, ConversionError
+from vt_msgs_py.scale_file import load_scale
 from vt_runtime.context import RELIABLE, Future, NodeContext, Parameter, SetParametersResult
 from vt_runtime.diagnostics import Counters, DiagnosticsPublisher
 from vt_runtime.params import declare_params, param
@@ -41,7 +42,6 @@ from vt_sensor_driver.clock_sync import ClockSync, to_node_clock
 from vt_sensor_driver.driver_status import SensorStatus
 from vt_sensor_driver.normalization import Normalizer
 from vt_sensor_driver.protocols import PROTOCOLS, RawSample, make_parser
-from vt_sensor_driver.scale_file import load_scale
 from vt_sensor_driver.sequence import SeqEvent, SequenceTracker
 from vt_sensor_driver.source import ReconnectingReader
 from vt_sensor_driver.transport import ByteSource, SerialTransport

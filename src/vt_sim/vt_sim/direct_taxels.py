@@ -15,10 +15,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from vt_msgs_py.convert import numpy_to_taxels
+from vt_msgs_py.scale_file import load_scale
 from vt_runtime.context import RELIABLE, NodeContext
 from vt_sensor_driver.driver_node import NORMALIZED_TOPIC, RAW_TOPIC, TAXEL_ARRAY
 from vt_sensor_driver.normalization import Normalizer
-from vt_sensor_driver.scale_file import load_scale
 from vt_sim.tactile_stream import TactileSample
 
 

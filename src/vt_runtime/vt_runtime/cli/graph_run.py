@@ -5,7 +5,9 @@
 
 With ``--bag`` the graph runs on the bag's clock as fast as it can (unless the graph or
 ``--realtime`` asks for the wall clock); ``--record`` writes every topic to a new rosbag2
-folder. :func:`run_graph` is the library form the demo also uses.
+folder. :func:`run_graph` is the library form the demo also uses; the graph is loaded, its clock
+picked and its nodes spawned by :func:`vt_runtime.graph_start.prepare_graph`, as for vt_dataset's
+recording sessions.
 """
 
 from __future__ import annotations
@@ -18,10 +20,10 @@ from typing import Any
 
 from tqdm import tqdm
 
-from vt_msgs_py.bag import bag_info
 from vt_msgs_py.errors import ConfigError, VtError
 from vt_runtime.executor import Executor
-from vt_runtime.graph import Graph, load_graph, parse_param_overrides
+from vt_runtime.graph import Graph
+from vt_runtime.graph_start import prepare_graph
 from vt_runtime.player import Player
 from vt_runtime.recorder import Recorder
 
@@ -91,14 +93,8 @@ def run_graph(config: RunConfig) -> RunResult:
     :raises BagError: the bag cannot be read or the recording cannot be created.
     """
     _check(config)
-    graph = load_graph(config.graph)
-    overrides = parse_param_overrides(list(config.params), graph)
-    realtime = graph.needs_realtime if config.realtime is None else config.realtime
-    info = bag_info(config.bag) if config.bag is not None else None
-    if info is None and config.duration_s is None and not realtime:
-        raise ConfigError('--duration', '', 'without --bag a graph on the simulated clock needs --duration '
-                          '(its timers would run forever)')
-    executor = Executor(realtime=realtime, start_ns=info.start_ns if info is not None and not realtime else 0)
+    prepared = prepare_graph(config.graph, config.params, config.realtime, config.bag, config.duration_s)
+    graph, realtime, executor = prepared.graph, prepared.realtime, prepared.executor
     recorder = Recorder(executor, config.record) if config.record is not None else None
     nodes: dict[str, Any] = {}
     player: Player | None = None
@@ -106,12 +102,7 @@ def run_graph(config: RunConfig) -> RunResult:
     start_ns = executor.now_ns()
     interrupted = False
     try:
-        for index, spec in enumerate(graph.nodes):
-            node_class = spec.load_class()
-            parameters = spec.resolved_parameters(overrides.get(index))
-            _LOG.info('starting %s (%s/%s)', spec.fully_qualified_name, spec.package, spec.executable)
-            nodes[spec.fully_qualified_name] = executor.spawn(
-                node_class, spec.name, spec.namespace, parameters, spec.remap_rules())
+        nodes = prepared.spawn()
         if config.bag is not None:
             player = Player(executor, config.bag, recorder=recorder)
             player.start()

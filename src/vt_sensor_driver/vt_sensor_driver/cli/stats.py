@@ -138,7 +138,7 @@ def compute(config: StatsConfig) -> ScaleAccumulator:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from vt_sensor_driver.scale_file import write_scale
+    from vt_msgs_py.scale_file import write_scale
 
     parser = build_parser()
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)

@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from vt_msgs_py.errors import VtError
-from vt_sensor_driver.scale_file import write_scale
+from vt_msgs_py.scale_file import write_scale
 from vt_sim.cli import emit
 from vt_sim.response import ResponseConfig
 from vt_sim.scene import build_scene

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vt_msgs_py.errors import ConfigError
-from vt_sensor_driver.scale_file import load_scale, write_scale
+from vt_msgs_py.scale_file import load_scale, write_scale
 
 REPO = Path(__file__).resolve().parents[3]
 

@@ -1,6 +1,11 @@
 """The per-channel scale file: max-abs of baseline-subtracted microtesla over demonstrations.
 
-Format (YAML; written by ``vt-sensor stats``, read by the driver and the overlay's replay)::
+A format shared across packages, so its one reader and writer live here: ``vt-sensor stats``
+(and ``vt-sim make-scale``) write it, the driver and vt_sim's direct taxels normalize with it
+live, and the overlay's replay (and the dataset exporter through it) normalizes raw-only
+recordings with it afterwards.
+
+Format (YAML)::
 
     pads: [left, right]
     taxels_per_pad: 9
