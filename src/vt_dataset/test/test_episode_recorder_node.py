@@ -32,6 +32,8 @@ class Rig:
         '/vt/taxels/raw': 'vt_msgs/msg/TaxelArray',
         '/vt/taxels': 'vt_msgs/msg/TaxelArray',
         '/chatter': 'std_msgs/msg/String',
+        # image_transport's copy of the raw stream: recording it would make the driver encode for nothing
+        '/camera/external/color/image_raw/compressed': 'sensor_msgs/msg/CompressedImage',
     }
 
     def __init__(self, ctx: Any) -> None:
@@ -55,6 +57,8 @@ class Rig:
         self.publish('/vt/taxels/raw', numpy_to_taxels(np.full((2, 9, 3), float(self.n)), ['left', 'right'], False, now))
         self.publish('/vt/taxels', numpy_to_taxels(np.zeros((2, 9, 3)), ['left', 'right'], True, now))
         self.publish('/chatter', new_message('std_msgs/msg/String', data=str(self.n)))
+        self.publish('/camera/external/color/image_raw/compressed',
+                     new_message('sensor_msgs/msg/CompressedImage', format='jpeg', data=np.zeros(4, np.uint8)))
         if self.late is not None:
             self.publish('/camera/wrist/color/camera_info', new_message('sensor_msgs/msg/CameraInfo', width=424))
 
@@ -135,7 +139,13 @@ def test_no_task_refuses_to_start_and_an_explicit_list_replaces_the_filter(tmp_p
     executor, _rig, _node, probe = setup(tmp_path, task='')
     reply = trigger(executor, probe, 'start')
     assert not reply.success and 'task' in reply.message and not any(tmp_path.iterdir())
-    executor2, rig2, node2, probe2 = setup(tmp_path / 'explicit', topics=['/vt/taxels', '/chatter'])
+    executor2 = Executor(realtime=False, start_ns=T0)
+    executor2.create_context('custom').create_publisher('lab_msgs/msg/Gadget', '/gadget', RELIABLE)
+    rig2 = executor2.spawn(Rig, 'rig')
+    node2 = executor2.spawn(EpisodeRecorderNode, 'vt_dataset_recorder', parameters={
+        'output_dir': str(tmp_path / 'explicit'), 'task': 'lift', 'topics': ['/gadget', '/vt/taxels', '/chatter']})
+    probe2 = executor2.create_context('probe')
+    # a type the bag cannot describe is refused at discovery (said once), the others are recorded
     assert set(node2.topics) == {'/vt/taxels', '/chatter'}
     assert trigger(executor2, probe2, 'start').success
     executor2.spin_for(0.5)

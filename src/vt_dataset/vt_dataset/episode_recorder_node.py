@@ -8,8 +8,11 @@ stream with ``raw=True`` and writes the serialized CDR unchanged, so nothing is 
 image path. Raw streams are the types of :data:`vt_dataset.recorder.RAW_TYPES` (images,
 compressed images, camera_info, joint states, taxel arrays) minus overlay outputs and minus
 *normalized* taxel topics (told apart by the first message's ``normalized`` flag: normalized
-readings are derived, the paper records raw flux once). The ``topics`` parameter replaces the
-filter with an explicit list.
+readings are derived, the paper records raw flux once), minus image_transport's encodings
+(``<image>/compressed``, ...) of a raw Image topic recorded anyway: subscribing would make the
+camera driver encode every frame for nothing. A topic whose type the bag cannot describe (its
+message package is not installed) is refused at discovery with one warning. The ``topics``
+parameter replaces the filter with an explicit list.
 
 Subscriptions are best-effort with a deep keep-last history: a best-effort request matches
 every publisher (a reliable one would miss best-effort camera streams), and the depth absorbs
@@ -19,9 +22,16 @@ Episodes open and close through ``std_srvs/Trigger`` services ``~/start`` and ``
 ``~/toggle``, e.g. bound to a foot pedal); each episode is ``<output_dir>/episode_NNNN``
 (numbering continues after the folders already there) with ``task``, ``operator`` and
 ``started_ns`` in its metadata's ``custom_data``; ``task`` and ``operator`` may change between
-episodes (``ros2 param set``). A chunk is closed at least every second, so a crash loses at most
-about a second; shutting the node down (Ctrl-C) finishes the open episode. Recording state and
-per-topic counts go out on ``/diagnostics``.
+episodes (``ros2 param set``). Compression and disk writes run on a writer thread
+(:class:`~vt_msgs_py.bag.BackgroundBagWriter`), so the callbacks never wait for the disk; a chunk
+is closed at least every ``flush_period_s``, so a crash loses about that much plus whatever the
+writer had not caught up with (``writer_backlog_bytes`` on ``/diagnostics``, normally none).
+Shutting the node down (Ctrl-C) finishes the open episode. Recording state, per-topic counts,
+drops and the backlog go out on ``/diagnostics``.
+
+Subscriptions are best effort whatever the publishers offer (``ros2 bag record`` adapts its QoS
+to theirs): a frame lost on a congested link is not retransmitted, and the offered QoS stored in
+``metadata.yaml`` is the writer's default.
 
     ros2 run vt_dataset episode_recorder --ros-args -p output_dir:=demos/cube -p task:="pick up the cube"
     ros2 service call /vt_dataset_recorder/start std_srvs/srv/Trigger
@@ -45,6 +55,8 @@ from vt_runtime.diagnostics import DiagnosticsPublisher
 from vt_runtime.params import declare_params, param
 
 NODE_NAME = 'vt_dataset_recorder'
+#: image_transport's encodings of an Image topic (``<image>/compressed``, ...)
+TRANSPORT_SUFFIXES = frozenset({'compressed', 'compressedDepth', 'theora', 'zstd'})
 #: best-effort (matches every publisher), keep-last 100: a second of 30 Hz images plus margin
 RECORDING_QOS = QoS(Reliability.BEST_EFFORT, depth=100)
 
@@ -75,6 +87,7 @@ class EpisodeRecorderNode:
         self._lock = threading.Lock()  # a service and a subscription may run on different threads
         self._bag: BackgroundBagWriter | None = None
         self._types: dict[str, str] = {}
+        self._refused: set[str] = set()
         self._subscriptions: list[Any] = []
         self._normalized: dict[str, bool] = {}
         self.episode_counts: dict[str, int] = {}
@@ -99,19 +112,40 @@ class EpisodeRecorderNode:
 
     def discover(self) -> None:
         """Subscribe (raw) to every wanted topic that appeared since the last look."""
-        for topic, types in self.ctx.get_topic_names_and_types():
-            if topic in self._types or not types:
+        graph = dict(self.ctx.get_topic_names_and_types())
+        for topic, types in graph.items():
+            if topic in self._types or topic in self._refused or not types:
                 continue
             if len(types) > 1:
-                self._log.warning(f'{topic} carries several types {types}: not recorded', once=True)
+                self._refuse(topic, f'it carries several types {types}')
                 continue
             msg_type = types[0]
-            if not self.wants(topic, msg_type):
+            if not self.wants(topic, msg_type) or self._transport_copy(topic, graph):
+                continue
+            try:
+                BagWriter.check_recordable(topic, msg_type)  # the bag must be able to describe it
+                subscription = self.ctx.create_subscription(
+                    msg_type, topic, self._writer_for(topic, msg_type), RECORDING_QOS, raw=True)
+            except VtError as exc:  # e.g. a message package that is not installed (not sourced)
+                self._refuse(topic, str(exc))
                 continue
             self._types[topic] = msg_type
-            self._subscriptions.append(self.ctx.create_subscription(
-                msg_type, topic, self._writer_for(topic, msg_type), RECORDING_QOS, raw=True))
+            self._subscriptions.append(subscription)
             self._log.info(f'recording {topic} ({msg_type})')
+
+    def _transport_copy(self, topic: str, graph: dict[str, list[str]]) -> bool:
+        """``<image>/compressed`` (and image_transport's other encodings) of a raw Image topic recorded anyway.
+
+        Subscribing would make the camera driver encode every frame for nothing (image_transport
+        encodes only for subscribers) and double the disk use; an explicit ``topics`` list still can.
+        """
+        base, _, suffix = topic.rpartition('/')
+        return (self._explicit is None and suffix in TRANSPORT_SUFFIXES
+                and graph.get(base) == ['sensor_msgs/msg/Image'] and self.wants(base, 'sensor_msgs/msg/Image'))
+
+    def _refuse(self, topic: str, reason: str) -> None:
+        self._refused.add(topic)
+        self._log.warning(f'{topic} is not recorded: {reason}')
 
     @property
     def topics(self) -> dict[str, str]:

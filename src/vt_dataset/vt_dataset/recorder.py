@@ -62,8 +62,8 @@ class _EpisodeBag(Recorder):
     def wants(self, topic: str) -> bool:
         return self._owner.wants(topic)
 
-    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None) -> None:
-        super().declare(topic, msgtype, qos or self._owner.qos.get(topic))
+    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None) -> bool:
+        return super().declare(topic, msgtype, qos or self._owner.qos.get(topic))
 
 
 class EpisodeRecorder:
@@ -86,6 +86,8 @@ class EpisodeRecorder:
         self.extra = dict(custom_data or {})
         self.episodes: list[Path] = []
         self.counts: list[int] = []
+        #: per episode, messages lost (refused topics, full queue, failing disk) plus recording errors
+        self.losses: list[int] = []
         #: topic -> type and offered QoS of topics a player announced (the source bag's)
         self.types: dict[str, str] = {}
         self.qos: dict[str, tuple[Qos, ...]] = {}
@@ -165,6 +167,12 @@ class EpisodeRecorder:
             bag.finish()
             self.episodes.append(bag.folder)
             self.counts.append(bag.message_count)
+            lost = bag.dropped + bag.skipped
+            self.losses.append(lost + bag.errors)
+            if lost or bag.errors:
+                _LOG.error('episode %s: %d messages; %d lost, %d recording error(s)', bag.folder,
+                           bag.message_count, lost, bag.errors)
+                return True, f'{bag.folder}: {bag.message_count} messages; {lost} LOST, {bag.errors} error(s)'
             _LOG.info('episode %s: %d messages', bag.folder, bag.message_count)
             return True, f'{bag.folder}: {bag.message_count} messages'
 

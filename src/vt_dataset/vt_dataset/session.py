@@ -66,6 +66,8 @@ class SessionResult:
     interrupted: bool = False
     #: the reason a node gave when it ended the session (``NodeContext.request_shutdown``)
     ended_by: str | None = None
+    #: per episode, messages lost plus recording errors (0: the episode holds everything)
+    losses: list[int] = dataclasses.field(default_factory=list)
 
 
 class Session:
@@ -145,4 +147,4 @@ class Session:
                 self.recorder.stop()
             executor.shutdown()
         return SessionResult(self.graph, self.realtime, list(self.recorder.episodes), list(self.recorder.counts),
-                             list(executor.callback_errors), interrupted, ended_by)
+                             list(executor.callback_errors), interrupted, ended_by, list(self.recorder.losses))

@@ -58,8 +58,13 @@ def test_misuse_is_refused_on_the_caller_and_the_bag_stays_writable(tmp_path: Pa
         writer.write_raw('/b', 'std_msgs/msg/String', b'\x00\x01\x00\x00\x01\x00\x00\x00\x00', -5)
     with pytest.raises(BagError, match='cannot serialize'):
         writer.write('/c', dict_to_joint_state({'j': 1.0}, T0), T0, msgtype='sensor_msgs/msg/Image')
+    with pytest.raises(BagError, match="'nope/msg/Nope' is not in the typestore"):  # not once per message later
+        writer.write_raw('/d', 'nope/msg/Nope', b'\x00\x01\x00\x00', T0)
+    with pytest.raises(ValueError, match='strings'):
+        writer.set_custom_data('attempt', 3)  # type: ignore[arg-type]
     writer.write('/a', dict_to_joint_state({'j': 2.0}, T0 + 1), T0 + 1)
     writer.finish()
+    assert writer.error is None and writer.dropped == 0
     assert [m.decode().position[0] for m in open_bag(tmp_path / 'bag')] == [1.0, 2.0]
     with pytest.raises(BagError, match='finished'):
         writer.write('/a', dict_to_joint_state({'j': 3.0}, T0 + 2), T0 + 2)

@@ -41,6 +41,19 @@ def test_run_replays_and_records(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert recorded.start_ns == bag_info(SAMPLE).start_ns  # on the bag's clock
 
 
+def test_a_recording_that_lost_topics_fails_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Service events rosbags cannot describe are refused by the recorder: said, and exit code 1."""
+    from vt_msgs_py.testing import shared_data
+
+    bag = shared_data('mcap/rosbag2_bag_with_topics_and_service_events')
+    out = tmp_path / 'rec'
+    code = main(['run', str(_graph(tmp_path)), '--bag', str(bag), '--record', str(out), '--no-progress'])
+    printed = capsys.readouterr().out
+    assert code == 1, printed
+    assert 'FAILED: 0 dropped, 2 recording error(s)' in printed
+    assert set(bag_info(out).topics) >= {'/test_topic1', '/test_topic2'}
+
+
 def test_run_without_a_bag_for_a_duration_with_a_param_override(tmp_path: Path,
                                                                  capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / 'rec'

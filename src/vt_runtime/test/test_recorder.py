@@ -78,3 +78,22 @@ def test_a_folder_in_use_is_refused(tmp_path: Path) -> None:
     (tmp_path / 'used' / 'x').write_text('x')
     with pytest.raises(BagError, match='exists and is not an empty folder'):
         Recorder(Executor(), tmp_path / 'used')
+
+
+def test_a_topic_the_bag_cannot_describe_is_refused_counted_and_the_rest_recorded(tmp_path):
+    """A real Jazzy recording with service events: rosbags cannot generate the definition of
+    test_msgs/srv/BasicTypes_Event, so those topics are refused (once each, counted), not lost silently."""
+    from vt_msgs_py.bag import open_bag
+    from vt_msgs_py.testing import shared_data
+    from vt_runtime.executor import Executor
+    from vt_runtime.player import Player
+    from vt_runtime.recorder import Recorder
+
+    bag = shared_data('mcap/rosbag2_bag_with_topics_and_service_events')
+    executor = Executor()
+    recorder = Recorder(executor, tmp_path / 'out')
+    assert Player(executor, bag, recorder=recorder).play()
+    recorder.finish()
+    assert recorder.errors == 2 and recorder.skipped == 8  # two service-event topics, 4 events each
+    assert sorted(m.topic for m in open_bag(tmp_path / 'out')) == ['/test_topic1', '/test_topic2']
+    assert recorder.dropped == 0 and recorder.message_count == 2

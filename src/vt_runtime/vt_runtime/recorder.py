@@ -72,6 +72,10 @@ class Recorder:
         self._only = frozenset(topics) if topics is not None else None
         self._exclude = frozenset(exclude)
         self._declared: set[str] = set()
+        self._refused: set[str] = set()
+        self._deferred: dict[str, tuple[tuple[Qos, ...] | None, VtError]] = {}
+        #: messages of refused topics (not recorded)
+        self.skipped = 0
         self._raw: dict[int, tuple[Any, bytes]] = {}
         self._lock = threading.Lock()
         self._finished = False
@@ -91,14 +95,45 @@ class Recorder:
     def wants(self, topic: str) -> bool:
         return topic not in self._exclude and (self._only is None or topic in self._only)
 
-    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None) -> None:
-        """Register a topic before its first message (e.g. with the source bag's offered QoS)."""
+    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None) -> bool:
+        """Register a topic before its first message (e.g. with the source bag's offered QoS).
+
+        A type the typestore does not know yet may become known with the topic's first message
+        (a played bag's own definitions are registered as its channels are read), so a failure
+        here only defers the topic to its first message, which then uses these profiles.
+
+        :return: whether the topic is declared now.
+        """
         with self._lock:
-            if topic in self._declared or self._finished:
-                return
-            profiles = tuple(qos or ()) or offered_qos(self._executor, topic) or None
-            self._writer.add_topic(topic, msgtype, profiles)
+            if topic in self._declared:
+                return True
+            if topic in self._refused or self._finished:
+                return False
+            deferred = self._deferred.get(topic)
+            profiles = (tuple(qos or ()) or (deferred[0] if deferred else None)
+                        or offered_qos(self._executor, topic) or None)
+            try:
+                self._writer.add_topic(topic, msgtype, profiles)
+            except VtError as exc:
+                self._deferred[topic] = (profiles, exc)
+                return False
+            self._deferred.pop(topic, None)
             self._declared.add(topic)
+            return True
+
+    def _declared_for_message(self, topic: str, msgtype: str) -> bool:
+        """Declare at the first message; a topic the bag still cannot take (a type rosbags cannot
+        describe) is refused for good: logged once, counted in :attr:`errors`, its messages in
+        :attr:`skipped`."""
+        if self.declare(topic, msgtype):
+            return True
+        with self._lock:
+            if topic not in self._refused and not self._finished:
+                self._refused.add(topic)
+                self.errors += 1
+                _LOG.error('%s is not recorded: %s', topic, self._deferred.pop(topic)[1])
+            self.skipped += topic in self._refused
+        return False
 
     def note_raw(self, msg: Any, data: bytes) -> None:
         """``msg`` was decoded from ``data``: when it is delivered, write ``data`` itself."""
@@ -107,9 +142,8 @@ class Recorder:
 
     def write_raw(self, topic: str, msgtype: str, data: bytes, stamp_ns: int) -> None:
         """Write already serialized CDR (a topic nobody in the graph decodes)."""
-        if not self.wants(topic):
+        if not self.wants(topic) or not self._declared_for_message(topic, msgtype):
             return
-        self.declare(topic, msgtype)
         with self._lock:
             if not self._finished:
                 self._writer.write_raw(topic, msgtype, data, stamp_ns)
@@ -117,9 +151,8 @@ class Recorder:
     def _on_message(self, topic: str, msg_type: str, msg: Any, stamp_ns: int) -> None:
         with self._lock:
             raw = self._raw.pop(id(msg), None)
-        if not self.wants(topic):
+        if not self.wants(topic) or not self._declared_for_message(topic, msg_type):
             return
-        self.declare(topic, msg_type)
         try:
             with self._lock:
                 if self._finished:

@@ -6,6 +6,7 @@ import os
 import socket
 import threading
 import time
+from pathlib import Path
 
 from vt_sensor_driver.fake_device import FakeDevice
 from vt_sensor_driver.source import ReconnectingReader
@@ -166,10 +167,12 @@ def test_reconnects_to_a_pyserial_socket_url_when_the_peer_goes_away() -> None:
 
 
 def _may_use_fifo(priority: int) -> bool:
-    """What the kernel will say: root has CAP_SYS_NICE; others need an rtprio limit."""
+    """What the kernel will say: CAP_SYS_NICE (bit 23 of CapEff) or an rtprio limit allows it."""
     import resource
 
-    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= priority
+    status = Path('/proc/self/status').read_text()
+    cap_eff = int(next(line.split()[1] for line in status.splitlines() if line.startswith('CapEff:')), 16)
+    return bool(cap_eff >> 23 & 1) or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= priority
 
 
 def test_realtime_priority_puts_the_reader_thread_under_sched_fifo() -> None:
@@ -214,6 +217,7 @@ def test_a_refused_realtime_priority_reads_at_normal_priority_and_says_why(tmp_p
         print('RESULT', reader.realtime, got == [os.SCHED_OTHER])
     ''')
     drop = ['setpriv', '--bounding-set', '-sys_nice'] if os.geteuid() == 0 else []  # util-linux, on every Debian
+    # (a root process may hold CAP_SYS_NICE; RLIMIT_RTPRIO 0 alone refuses everyone else)
     done = subprocess.run([*drop, sys.executable, '-c', script], capture_output=True, text=True, timeout=30, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert 'RESULT False True' in done.stdout  # refused, and the bytes were still read

@@ -81,8 +81,8 @@ def run(args: argparse.Namespace) -> int:
     session = Session(config)
     _bind_enter(session)
     result = session.run()
-    for folder, count in zip(result.episodes, result.counts, strict=True):
-        sys.stdout.write(f'{folder}\t{count} messages\n')
+    for folder, count, lost in zip(result.episodes, result.counts, result.losses, strict=True):
+        sys.stdout.write(f'{folder}\t{count} messages' + (f'\t{lost} LOST (see the log)' if lost else '') + '\n')
     for label, exc in result.callback_errors[:10]:
         _LOG.error('callback %s failed: %s: %s', label, type(exc).__name__, exc)
-    return 1 if result.callback_errors else 0
+    return 1 if result.callback_errors or any(result.losses) else 0

@@ -9,13 +9,14 @@ it, in the order it was queued, so the bag is byte for byte what the same calls 
 runs beside the graph).
 
 Misuse is refused on the caller, at once, as ``BagWriter`` refuses it (a bad timestamp, a topic
-written with two types, a message that does not serialize). The queue is bounded in bytes, as
-rosbag2's cache is (``max_cache_size``): when the disk cannot keep up for longer than the queue
-holds, new messages are dropped and counted in :attr:`BackgroundBagWriter.dropped` rather than
-stalling the robot or growing without limit. A message the writing thread cannot write (a type
-the typestore lacks) is dropped, counted and logged; a failure of the file itself (disk full)
-is kept in :attr:`error`, every later message is dropped, and :meth:`finish` raises it: nothing is
-lost silently.
+written with two types, a type the typestore cannot describe, a message that does not
+serialize). The queue is bounded in bytes, as rosbag2's cache is (``max_cache_size``): when the
+disk cannot keep up for longer than the queue holds, new messages are dropped and counted in
+:attr:`BackgroundBagWriter.dropped` rather than stalling the robot or growing without limit. A
+failure on the writing thread (disk full) is kept in :attr:`error`, every later message is
+dropped and counted, and :meth:`finish` raises it: nothing is lost silently. What was queued
+is on disk only once :meth:`finish` (or a :meth:`flush` and the queue draining) has happened, so
+a crash of the process loses the queue as well as the open chunk.
 """
 
 from __future__ import annotations
@@ -71,6 +72,8 @@ class BackgroundBagWriter:
             self._put(self.writer.add_topic, (topic, msgtype, qos), 0)
 
     def set_custom_data(self, key: str, value: str) -> None:
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise ValueError(f'custom_data keys and values are strings, got {key!r}: {value!r}')
         self._put(self.writer.set_custom_data, (key, value), 0)
 
     def flush(self) -> None:
@@ -117,7 +120,8 @@ class BackgroundBagWriter:
     def finish(self) -> None:
         """Write everything queued, finish the bag, stop the thread; raise the writing thread's error.
 
-        Idempotent; the bag is complete (``metadata.yaml`` written) even when an error is raised.
+        Idempotent. After an error the file is closed and keeps its complete chunks (readable as a
+        crashed recording; no ``metadata.yaml`` when the failure hit the summary).
         """
         with self._cond:
             if self._finished:
@@ -146,8 +150,12 @@ class BackgroundBagWriter:
             self._cond.notify()
 
     def _declare(self, topic: str, msgtype: str) -> None:
-        known = self._types.setdefault(topic, msgtype)
-        if known != msgtype:
+        """Refuse, on the caller, a second type for a topic or a type the bag cannot describe."""
+        known = self._types.get(topic)
+        if known is None:
+            self.writer.definition(topic, msgtype)  # raises BagError now, not once per message later
+            self._types[topic] = msgtype
+        elif known != msgtype:
             raise BagError(f'{self.writer.path}: topic {topic!r} is {known}, cannot also write {msgtype}')
 
     def _check_open(self) -> None:
@@ -168,12 +176,11 @@ class BackgroundBagWriter:
                     call(*args)
                 else:
                     lost = bool(size)
-            except VtError as exc:  # this message (or topic) only: e.g. a type the typestore lacks
-                lost = bool(size)
-                _LOG.error('%s: not written: %s', self.folder, exc)
-            except OSError as exc:  # the file itself (disk full): nothing more can be written
+            except Exception as exc:  # noqa: BLE001 - disk full, or a bug: never a silently dead thread
+                # the caller checked stamps, types and data, so anything raised here concerns the file
                 self.error, lost = exc, bool(size)
-                _LOG.error('%s: writing failed, later messages are dropped: %s', self.folder, exc)
+                _LOG.error('%s: writing failed, later messages are dropped: %s: %s', self.folder,
+                           type(exc).__name__, exc)
             with self._cond:
                 self._queued_bytes -= size
                 if lost:

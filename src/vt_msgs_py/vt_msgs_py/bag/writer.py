@@ -19,6 +19,7 @@ lose what the OS had not written yet.)
 
 from __future__ import annotations
 
+import functools
 import numbers
 import os
 import struct
@@ -171,14 +172,7 @@ class BagWriter:
             return
         self.open()
         assert self._mcap is not None
-        store = typestore()
-        try:
-            msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
-            type_hash = store.hash_rihs01(msgtype)
-        except (TypesysError, KeyError) as exc:
-            raise BagError(
-                f'{self.path}: topic {topic!r}: type {msgtype!r} is not in the typestore ({exc})'
-            ) from None
+        msgdef, type_hash = self.definition(topic, msgtype)
         if qos is None:
             profiles: tuple[Qos, ...] = (default_qos(),)
         elif isinstance(qos, Qos):
@@ -192,6 +186,20 @@ class BagWriter:
         metadata = {'offered_qos_profiles': qos_to_yaml(profiles), 'topic_type_hash': type_hash}
         channel_id = self._mcap.register_channel(topic, 'cdr', schema_id, metadata)
         self._topics[topic] = _Topic(channel_id, msgtype, profiles, type_hash)
+
+    @staticmethod
+    def check_recordable(topic: str, msgtype: str) -> None:
+        """Raise :class:`BagError` unless a bag can describe ``msgtype`` (see :meth:`definition`)."""
+        _definition('', topic, msgtype)
+
+    def definition(self, topic: str, msgtype: str) -> tuple[str, str]:
+        """``(ros2msg text with dependencies, RIHS01 hash)`` of ``msgtype``, as the topic's schema records it.
+
+        :raises BagError: naming the bag and topic, when the typestore cannot describe the type
+            (unknown, or one rosbags cannot generate: it raises ``AssertionError`` for some
+            service event types).
+        """
+        return _definition(f'{self.path}: ', topic, msgtype)
 
     def write(
         self,
@@ -319,29 +327,43 @@ class BagWriter:
     def finish(self) -> None:
         """Close the last chunk, write the summary, close the file, write metadata.yaml.
 
-        Idempotent; also run on leaving the ``with`` block.
+        Idempotent; also run on leaving the ``with`` block. When the disk fails here the error is
+        raised, the file is closed all the same and keeps its complete chunks (no metadata.yaml).
         """
         if self._finished:
             return
         self.open()
         assert self._mcap is not None and self._stream is not None
-        self._mcap.flush()
-        meta = self.metadata()
-        self._mcap.add_metadata(
-            'rosbag2', {'serialized_metadata': dump_yaml(metadata_to_dict(meta)).rstrip('\n')}
-        )
-        self._mcap.finish()
-        self._finished = True
+        self._finished = True  # also when the disk fails below: the file is closed either way
         try:
+            self._mcap.flush()
+            meta = self.metadata()
+            self._mcap.add_metadata(
+                'rosbag2', {'serialized_metadata': dump_yaml(metadata_to_dict(meta)).rstrip('\n')}
+            )
+            self._mcap.finish()
             self._stream.flush()
             os.fsync(self._stream.fileno())
-        finally:
+        finally:  # on a failure the file keeps what reached the disk: open_bag reads it as a crashed recording
             self._stream.close()
         write_metadata(meta, self.folder)
 
     def _check_open(self) -> None:
         if self._finished:
             raise BagError(f'{self.path}: the bag is finished; nothing more can be written to it')
+
+
+@functools.lru_cache(maxsize=256)
+def _definition(where: str, topic: str, msgtype: str) -> tuple[str, str]:
+    store = typestore()
+    try:
+        msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+        return msgdef, store.hash_rihs01(msgtype)
+    except (TypesysError, KeyError, AssertionError, ValueError, TypeError) as exc:
+        raise BagError(
+            f'{where}topic {topic!r}: type {msgtype!r} is not in the typestore, or rosbags '
+            f'cannot describe it ({type(exc).__name__}: {exc})'
+        ) from None
 
 
 def checked_stamp(field: str, value: Any) -> int:

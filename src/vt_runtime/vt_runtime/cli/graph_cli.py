@@ -86,7 +86,10 @@ def summarize(result: RunResult) -> str:
     for topic, count in sorted(result.delivered.items()):
         lines.append(f'  {topic}: {count} messages')
     if result.recorder is not None:
-        lines.append(f'  recorded {result.recorder.message_count} messages to {result.recorder.folder}')
+        rec = result.recorder
+        lines.append(f'  recorded {rec.message_count} messages to {rec.folder}'
+                     + (f'; FAILED: {rec.dropped} dropped, {rec.errors} recording error(s) (see the log)'
+                        if rec.dropped or rec.errors else ''))
     for label, exc in result.callback_errors[:10]:
         lines.append(f'  FAILED {label}: {type(exc).__name__}: {exc}')
     if len(result.callback_errors) > 10:

@@ -75,8 +75,10 @@ class RunResult:
 
     @property
     def exit_code(self) -> int:
-        """0, or 1 when a callback failed while running (the graph survived it, the run did not pass)."""
-        return 1 if self.callback_errors else 0
+        """0, or 1 when a callback failed while running (the graph survived it, the run did not
+        pass) or the recording lost messages (refused topics, a full queue, a failing disk)."""
+        lost = self.recorder is not None and (self.recorder.errors or self.recorder.dropped)
+        return 1 if self.callback_errors or lost else 0
 
 
 def _check(config: RunConfig) -> None:
