@@ -83,7 +83,7 @@ class EpisodeRecorderNode:
         self.output_dir = Path(self.params.output_dir)
         self._task, self._operator = self.params.task, self.params.operator
         ctx.add_on_set_parameters_callback(self._on_set)
-        self._explicit = frozenset(self.params.topics) or None
+        self._explicit = frozenset(ctx.resolve_topic_name(t) for t in self.params.topics) or None
         self._lock = threading.Lock()  # a service and a subscription may run on different threads
         self._bag: BackgroundBagWriter | None = None
         self._types: dict[str, str] = {}

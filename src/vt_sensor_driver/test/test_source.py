@@ -187,7 +187,7 @@ def test_realtime_priority_puts_the_reader_thread_under_sched_fifo() -> None:
     finally:
         reader.stop()
     granted = _may_use_fifo(30)
-    assert reader.realtime is granted
+    assert reader.realtime is granted and reader.realtime_refused is not granted
     assert policies[0] == (os.SCHED_FIFO if granted else os.SCHED_OTHER)  # the thread that read the bytes
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # only the reader thread, not the process
 
@@ -214,11 +214,11 @@ def test_a_refused_realtime_priority_reads_at_normal_priority_and_says_why(tmp_p
         while not got and time.monotonic() < deadline:
             time.sleep(0.01)
         reader.stop()
-        print('RESULT', reader.realtime, got == [os.SCHED_OTHER])
+        print('RESULT', reader.realtime, got == [os.SCHED_OTHER], reader.realtime_refused)
     ''')
     drop = ['setpriv', '--bounding-set', '-sys_nice'] if os.geteuid() == 0 else []  # util-linux, on every Debian
     # (a root process may hold CAP_SYS_NICE; RLIMIT_RTPRIO 0 alone refuses everyone else)
     done = subprocess.run([*drop, sys.executable, '-c', script], capture_output=True, text=True, timeout=30, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    assert 'RESULT False True' in done.stdout  # refused, and the bytes were still read
+    assert 'RESULT False True True' in done.stdout  # refused (and known to be), the bytes still read
     assert 'realtime_priority 50 refused' in done.stdout and 'rtprio' in done.stdout

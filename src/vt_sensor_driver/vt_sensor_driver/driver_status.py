@@ -74,7 +74,7 @@ def _status(node: DriverNode, clock_offset_ns: int | None, lost_before: int) -> 
         'normalized': node.normalizer.scale is not None,
         'callback_errors': reader.callback_errors,
         'reader_scheduling': (f'SCHED_FIFO {reader.realtime_priority}' if reader.realtime
-                              else 'normal (realtime_priority refused)' if reader.realtime_priority else 'normal'),
+                              else 'normal (realtime_priority refused)' if reader.realtime_refused else 'normal'),
     }
     for key, value in stats.items():
         if key.startswith('rejected.'):

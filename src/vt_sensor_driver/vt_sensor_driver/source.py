@@ -70,8 +70,10 @@ class ReconnectingReader:
         if not 0 <= realtime_priority <= 99:
             raise ValueError(f'realtime_priority must be 0 (off) or 1..99, got {realtime_priority}')
         self.realtime_priority = realtime_priority
-        #: whether the reader thread got SCHED_FIFO (False when off or refused)
+        #: whether the reader thread got SCHED_FIFO (False when off, refused or not started yet)
         self.realtime = False
+        #: whether the kernel refused ``realtime_priority``
+        self.realtime_refused = False
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.connected = False
@@ -145,6 +147,7 @@ class ReconnectingReader:
             self._log.warning('realtime_priority %d refused (%s): reading at normal priority; allow it with '
                               "an rtprio limit ('@realtime - rtprio 99' in /etc/security/limits.conf) "
                               'or CAP_SYS_NICE', self.realtime_priority, reason)
+            self.realtime_refused = True
             return
         self.realtime = True
         self._log.info('reader thread runs SCHED_FIFO at priority %d', self.realtime_priority)
