@@ -150,7 +150,7 @@ def test_errors_name_file_and_key(tmp_path: Path, edit, field: str, problem: str
 
 def test_missing_file(tmp_path: Path) -> None:
     path = tmp_path / 'nope.yaml'
-    with pytest.raises(ConfigError, match=r'nope\.yaml: cannot read the calibration file'):
+    with pytest.raises(ConfigError, match=r'nope\.yaml: cannot read: No such file'):
         load_camera_yaml(path)
 
 
@@ -160,7 +160,7 @@ def test_invalid_yaml(tmp_path: Path) -> None:
 
 
 def test_top_level_not_a_mapping(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match=r'camera\.yaml: top level is list'):
+    with pytest.raises(ConfigError, match=r'camera\.yaml: expected a mapping with calibration keys.*; got list'):
         load_camera_yaml(_write(tmp_path, '- 640\n- 480\n'))
 
 

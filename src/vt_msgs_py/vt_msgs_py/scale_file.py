@@ -30,6 +30,7 @@ import numpy as np
 import yaml
 
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.yaml_file import load_yaml_mapping
 
 
 def load_scale(path: str | os.PathLike[str], pads: Sequence[str] | None = None,
@@ -45,16 +46,7 @@ def load_scale(path: str | os.PathLike[str], pads: Sequence[str] | None = None,
         non-positive or non-finite entries, or a layout that differs from the configured one.
     """
     source = str(path)
-    try:
-        text = Path(path).read_text()
-    except OSError as error:
-        raise ConfigError(source, '', f'cannot read: {error.strerror or error}') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise ConfigError(source, '', f'not valid YAML: {error}') from None
-    if not isinstance(data, dict):
-        raise ConfigError(source, '', f'expected a mapping with pads, taxels_per_pad, scale; got {type(data).__name__}')
+    data = load_yaml_mapping(path, 'pads, taxels_per_pad, scale')
     for key in ('pads', 'taxels_per_pad', 'scale'):
         if key not in data:
             raise ConfigError(source, key, 'missing')

@@ -9,14 +9,13 @@ This is the file ``camera_info_manager`` loads and the ROS ``cameracalibrator`` 
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from vt_msgs_py.convert.camera_info import CameraIntrinsics, intrinsics_problem
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.yaml_file import load_yaml_mapping
 
 _YAML_FIELDS = {
     'width': 'image_width',
@@ -40,18 +39,7 @@ def load_camera_yaml(path: str | os.PathLike[str], *, frame_id: str = '') -> Cam
     :raises ConfigError: naming the file and the key (``camera_matrix.data``, ...) at fault.
     """
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding='utf-8')
-    except OSError as err:
-        raise ConfigError(source, '', f'cannot read the calibration file: {err.strerror or err}') from err
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ConfigError(source, '', f'not valid YAML: {err}') from err
-    if not isinstance(doc, dict):
-        raise ConfigError(
-            source, '', f'top level is {type(doc).__name__}, expected a mapping of calibration keys'
-        )
+    doc = load_yaml_mapping(path, 'calibration keys (image_width, image_height, camera_matrix, ...)')
     for key in ('image_width', 'image_height', 'camera_matrix'):
         if key not in doc:
             raise ConfigError(source, key, 'missing (required by the camera_calibration_parsers layout)')
