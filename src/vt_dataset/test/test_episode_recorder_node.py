@@ -116,6 +116,20 @@ def test_an_episode_holds_exactly_the_raw_streams_published_while_it_was_open(tm
     assert info.custom_data['task'] == 'pick up the cube' and info.custom_data['operator'] == 'ana'
     assert int(info.custom_data['started_ns']) > T0
     assert info.topics['/camera/external/color/image_raw'].msgtype == 'sensor_msgs/msg/Image'
+    (offered,) = info.topics['/joint_states'].qos  # the publisher's offer, as ros2 bag play needs it
+    assert (offered.reliability.name, offered.durability.name, offered.depth) == ('RELIABLE', 'VOLATILE', 5)
+
+
+def test_subscriptions_follow_the_publishers_qos_as_ros2_bag_record_does() -> None:
+    from vt_dataset.episode_recorder_node import RECORDING_DEPTH, recording_qos
+    from vt_runtime.context import LATCHED, SENSOR_DATA, Durability, Reliability
+
+    assert recording_qos([RELIABLE, RELIABLE]).reliability is Reliability.RELIABLE
+    assert recording_qos([RELIABLE, SENSOR_DATA]).reliability is Reliability.BEST_EFFORT  # matches both
+    assert recording_qos([]).reliability is Reliability.BEST_EFFORT
+    assert recording_qos([LATCHED]).durability is Durability.TRANSIENT_LOCAL
+    assert recording_qos([LATCHED, RELIABLE]).durability is Durability.VOLATILE
+    assert recording_qos([SENSOR_DATA]).depth == RECORDING_DEPTH
 
 
 def test_episodes_number_on_task_changes_apply_to_the_next_and_shutdown_keeps_the_open_one(tmp_path: Path) -> None:

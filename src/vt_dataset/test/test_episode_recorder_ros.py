@@ -55,6 +55,8 @@ def test_records_raw_bytes_over_rclpy_and_answers_trigger(ros: SimpleNamespace, 
         Parameter('output_dir', value=str(tmp_path)), Parameter('task', value='pick up the cube')])
     recorder = EpisodeRecorderNode(ros.adapter.RclpyContext(node))
     assert set(recorder.topics) == {'/joint_states', '/camera/external/color/image_raw'}
+    # both publishers are reliable, so the recorder's subscriptions are too (the double enforces matching)
+    assert all(s.qos_profile.reliability == ros.rclpy.qos.ReliabilityPolicy.RELIABLE for s in node.subscriptions_)
     probe = ros.rclpy.node.Node('probe')
     start = probe.create_client(Trigger, '/vt_dataset_recorder/start')
     stop = probe.create_client(Trigger, '/vt_dataset_recorder/stop')

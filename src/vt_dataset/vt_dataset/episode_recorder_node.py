@@ -14,10 +14,6 @@ camera driver encode every frame for nothing. A topic whose type the bag cannot 
 message package is not installed) is refused at discovery with one warning. The ``topics``
 parameter replaces the filter with an explicit list.
 
-Subscriptions are best-effort with a deep keep-last history: a best-effort request matches
-every publisher (a reliable one would miss best-effort camera streams), and the depth absorbs
-a burst of 30 Hz images while a chunk is written.
-
 Episodes open and close through ``std_srvs/Trigger`` services ``~/start`` and ``~/stop`` (and
 ``~/toggle``, e.g. bound to a foot pedal); each episode is ``<output_dir>/episode_NNNN``
 (numbering continues after the folders already there) with ``task``, ``operator`` and
@@ -29,9 +25,12 @@ writer had not caught up with (``writer_backlog_bytes`` on ``/diagnostics``, nor
 Shutting the node down (Ctrl-C) finishes the open episode. Recording state, per-topic counts,
 drops and the backlog go out on ``/diagnostics``.
 
-Subscriptions are best effort whatever the publishers offer (``ros2 bag record`` adapts its QoS
-to theirs): a frame lost on a congested link is not retransmitted, and the offered QoS stored in
-``metadata.yaml`` is the writer's default.
+Each subscription's QoS follows the publishers found with the topic, as ``ros2 bag record`` does
+(:func:`recording_qos`): reliable when every publisher is reliable (a frame lost on a congested
+link is retransmitted), else best effort, which matches every publisher; transient-local when
+every publisher is; keep-last 100. The offered profiles go into each episode's ``metadata.yaml``,
+so ``ros2 bag play`` republishes with them. A publisher that appears later with other QoS is not
+re-matched (rosbag2 does not either).
 
     ros2 run vt_dataset episode_recorder --ros-args -p output_dir:=demos/cube -p task:="pick up the cube"
     ros2 service call /vt_dataset_recorder/start std_srvs/srv/Trigger
@@ -50,15 +49,25 @@ from vt_msgs_py.bag import BagWriter
 from vt_msgs_py.bag.background import BackgroundBagWriter
 from vt_msgs_py.errors import VtError
 from vt_msgs_py.typestore import deserialize
-from vt_runtime.context import NodeContext, Parameter, QoS, Reliability, SetParametersResult
+from vt_runtime.context import Durability, NodeContext, Parameter, QoS, Reliability, SetParametersResult
 from vt_runtime.diagnostics import DiagnosticsPublisher
 from vt_runtime.params import declare_params, param
+from vt_runtime.recorder import to_bag_qos
 
 NODE_NAME = 'vt_dataset_recorder'
 #: image_transport's encodings of an Image topic (``<image>/compressed``, ...)
 TRANSPORT_SUFFIXES = frozenset({'compressed', 'compressedDepth', 'theora', 'zstd'})
-#: best-effort (matches every publisher), keep-last 100: a second of 30 Hz images plus margin
-RECORDING_QOS = QoS(Reliability.BEST_EFFORT, depth=100)
+#: keep-last depth of the recording subscriptions: a second of 30 Hz images plus margin
+RECORDING_DEPTH = 100
+
+
+def recording_qos(offered: list[QoS]) -> QoS:
+    """What ``ros2 bag record`` requests: reliable only if every publisher offers it, transient-local
+    only if every publisher does (so a latched topic's last messages arrive), else what matches all."""
+    reliable = bool(offered) and all(q.reliability is Reliability.RELIABLE for q in offered)
+    latched = bool(offered) and all(q.durability is Durability.TRANSIENT_LOCAL for q in offered)
+    return QoS(Reliability.RELIABLE if reliable else Reliability.BEST_EFFORT,
+               Durability.TRANSIENT_LOCAL if latched else Durability.VOLATILE, RECORDING_DEPTH)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,6 +97,8 @@ class EpisodeRecorderNode:
         self._bag: BackgroundBagWriter | None = None
         self._types: dict[str, str] = {}
         self._refused: set[str] = set()
+        #: the QoS the publishers offered when the topic was found, stored in each episode's metadata
+        self._offered: dict[str, tuple[Any, ...]] = {}
         self._subscriptions: list[Any] = []
         self._normalized: dict[str, bool] = {}
         self.episode_counts: dict[str, int] = {}
@@ -122,14 +133,19 @@ class EpisodeRecorderNode:
             msg_type = types[0]
             if not self.wants(topic, msg_type) or self._transport_copy(topic, graph):
                 continue
+            offered = self.ctx.publishers_qos(topic)
             try:
                 BagWriter.check_recordable(topic, msg_type)  # the bag must be able to describe it
                 subscription = self.ctx.create_subscription(
-                    msg_type, topic, self._writer_for(topic, msg_type), RECORDING_QOS, raw=True)
+                    msg_type, topic, self._writer_for(topic, msg_type), recording_qos(offered), raw=True)
             except VtError as exc:  # e.g. a message package that is not installed (not sourced)
                 self._refuse(topic, str(exc))
                 continue
             self._types[topic] = msg_type
+            self._offered[topic] = tuple(to_bag_qos(q) for q in offered)
+            with self._lock:
+                if self._bag is not None:
+                    self._bag.add_topic(topic, msg_type, self._offered[topic] or None)
             self._subscriptions.append(subscription)
             self._log.info(f'recording {topic} ({msg_type})')
 
@@ -205,6 +221,8 @@ class EpisodeRecorderNode:
             except VtError as exc:
                 return False, str(exc)
             bag = BackgroundBagWriter(writer)  # compression and disk writes off the callback thread
+            for topic, msg_type in self._types.items():  # as rosbag2: every subscribed topic, its offered QoS
+                bag.add_topic(topic, msg_type, self._offered.get(topic) or None)
             self._bag, self.episode_counts = bag, {}
         self._log.info(f'recording {folder} (task {self._task!r})')
         self._report()

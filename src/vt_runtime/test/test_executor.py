@@ -243,6 +243,7 @@ def test_raw_subscription_gets_cdr_bytes_and_discovery_lists_every_endpoint():
     listener.create_subscription(STRING, 'heard', lambda m: decoded.append(m.data), SENSOR_DATA)
     listener.create_subscription(STRING, '/chatter', raw.append, SENSOR_DATA, raw=True)
     assert listener.get_topic_names_and_types() == [('/chatter', [STRING]), ('/ns/heard', [STRING])]
+    assert listener.publishers_qos('/chatter') == [RELIABLE] and listener.publishers_qos('heard') == []
     ex.inject('/chatter', STRING, _string('hello'), 2_000)
     ex.spin()
     assert raw == [serialize(_string('hello'), STRING)]

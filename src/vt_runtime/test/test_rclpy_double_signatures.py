@@ -46,6 +46,7 @@ JAZZY = {
         'self', 'msg_type', 'topic', 'callback', 'qos_profile', '*', 'callback_group=None', 'event_callbacks=None',
         'qos_overriding_options=None', 'raw=False'],
     'rclpy.node.Node.get_topic_names_and_types': ['self', 'no_demangle=False'],
+    'rclpy.node.Node.get_publishers_info_by_topic': ['self', 'topic_name', 'no_mangle=False'],
     'rclpy.node.Node.create_client': [
         'self', 'srv_type', 'srv_name', '*', 'qos_profile=qos_profile_services_default', 'callback_group=None'],
     'rclpy.node.Node.create_service': [

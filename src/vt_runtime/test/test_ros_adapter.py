@@ -403,6 +403,7 @@ def test_raw_subscription_gets_the_cdr_bytes_and_discovery_lists_topics(ros: Sim
     ctx = ros.adapter.RclpyContext(recorder)
     assert ctx.get_topic_names_and_types() == [('/joint_states', ['sensor_msgs/msg/JointState']),
                                                ('/vt/taxels/raw', ['vt_msgs/msg/TaxelArray'])]
+    assert ctx.publishers_qos('/joint_states') == [RELIABLE] and ctx.publishers_qos('/nobody') == []
     received: list[Any] = []
     ctx.create_subscription('sensor_msgs/msg/JointState', '/joint_states', received.append, SENSOR_DATA, raw=True)
     sent = dict_to_joint_state({'joint1': 0.25, 'drive_joint': 0.5}, stamp_ns=1_700_000_000_000_000_042)

@@ -265,6 +265,13 @@ class NodeContext(Protocol):
         subscribe to whatever appears.
         """
 
+    def publishers_qos(self, topic: str) -> list[QoS]:
+        """The QoS each publisher of ``topic`` offers now (rclpy's ``get_publishers_info_by_topic``).
+
+        For tools that must match whatever publishes (a recorder subscribes reliable only when
+        every publisher is reliable, as ``ros2 bag record`` does); depth is the publisher's.
+        """
+
     def create_service(self, srv_type: str, srv_name: str, callback: ServiceCallback) -> Service:
         """Serve ``srv_type`` (``'std_srvs/srv/Trigger'``); ``callback(request, response)`` may be ``async``."""
 

@@ -282,6 +282,9 @@ class InProcessContext:
         """Every topic with a publisher, a subscription, an injection or a played bag's announcement."""
         return [(name, [msg_type]) for name, msg_type in sorted(self.executor.bus.types.items())]
 
+    def publishers_qos(self, topic: str) -> list[QoS]:
+        return [publisher.qos for publisher in self.executor.bus.publishers.get(self.resolve_topic_name(topic), ())]
+
     # --- services, timers, threads -------------------------------------------------------------
     def create_service(self, srv_type: str, srv_name: str, callback: Callable[..., Any]) -> _Service:
         resolved = self.resolve_service_name(srv_name)

@@ -60,6 +60,13 @@ def to_qos_profile(qos: QoS) -> QoSProfile:
     )
 
 
+def from_qos_profile(profile: QoSProfile) -> QoS:
+    """An rclpy ``QoSProfile`` (e.g. a discovered publisher's) as our QoS."""
+    return QoS(Reliability.RELIABLE if profile.reliability == ReliabilityPolicy.RELIABLE else Reliability.BEST_EFFORT,
+               Durability.TRANSIENT_LOCAL if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+               else Durability.VOLATILE, max(int(profile.depth), 1))
+
+
 def to_parameter_descriptor(descriptor: ParameterDescriptor, value: Any) -> RclParameterDescriptor:
     """``rcl_interfaces/msg/ParameterDescriptor`` for a declaration.
 
@@ -227,6 +234,9 @@ class RclpyContext:
 
     def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
         return [(name, list(types)) for name, types in self._node.get_topic_names_and_types()]
+
+    def publishers_qos(self, topic: str) -> list[QoS]:
+        return [from_qos_profile(info.qos_profile) for info in self._node.get_publishers_info_by_topic(topic)]
 
     # --- services ------------------------------------------------------------------------------
     def create_service(self, srv_type: str, srv_name: str, callback: Callable[[Any, Any], Any]) -> Any:

@@ -35,6 +35,7 @@ from rclpy.qos import QoSProfile, qos_profile_services_default
 from rclpy.service import Service
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rclpy.utilities import get_default_context, ros_arguments
 
 
@@ -262,6 +263,12 @@ class Node:
 
     def get_topic_names_and_types(self, no_demangle: bool = False) -> list[tuple[str, list[str]]]:
         return self._graph.topic_names_and_types()
+
+    def get_publishers_info_by_topic(self, topic_name: str, no_mangle: bool = False) -> list[TopicEndpointInfo]:
+        topic = self.resolve_topic_name(topic_name)
+        with self._graph.lock:
+            return [TopicEndpointInfo(p.topic_name, p.qos_profile) for p in self._graph.publishers
+                    if p.topic_name == topic]
 
     def create_client(self, srv_type: Any, srv_name: str, *, qos_profile: QoSProfile = qos_profile_services_default,
                       callback_group: Any = None) -> Client:
