@@ -18,6 +18,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from vt_dataset.errors import DatasetError
 from vt_dataset.export import ExportOptions, export, scan_one
 from vt_dataset.lerobot.validate import validate
 from vt_msgs_py.bag import open_bag
@@ -116,3 +117,21 @@ def test_proprio_export_starts_once_the_post_hoc_baseline_is_in(tmp_path: Path):
     assert scan.wrench is not None and np.isfinite(scan.wrench).all()
     export([SAMPLE], opts, tmp_path / 'npz', jobs=1, progress=False)
     assert any((tmp_path / 'npz').rglob('*.npz'))
+
+
+def test_a_camera_frame_that_cannot_be_read_is_named_in_the_failure(tmp_path: Path):
+    """Frames truncated after their header: the first pass still reads their stamps, the drawing
+    pass cannot read their pixels, and the episode's failure says so (not 'the recording changed')."""
+    from vt_msgs_py.bag import BagWriter
+
+    broken = tmp_path / 'broken'
+    topic = '/camera/external/color/image_raw'
+    with BagWriter(broken) as out:
+        for msg in open_bag(SAMPLE):
+            data = msg.data[:120] if msg.topic == topic else msg.data
+            out.write_raw(msg.topic, msg.msgtype, data, msg.log_time_ns, msg.publish_time_ns)
+    with pytest.raises(DatasetError, match=r'broken: rendered 0 of \d+ frames: frames that could not be read: '
+                                           r'/camera/external/color/image_raw: Image CDR') as raised:
+        export([broken], dataclasses.replace(OPTIONS, variants=('avg_arrow',), fmt='npz'), tmp_path / 'out',
+               jobs=1, progress=False)
+    assert str(raised.value).count(str(broken)) == 1  # the recording is named once

@@ -199,7 +199,8 @@ def write_one(options: ExportOptions, output: str, job: WriteJob) -> tuple[int, 
         for group in sinks.values():
             for sink in group:
                 sink.abort()
-        return job.episode_index, f'{job.scan.source}: {exc}', report
+        message = str(exc)  # most already name the recording; never twice
+        return job.episode_index, message if message.startswith(job.scan.source) else f'{job.scan.source}: {message}', report
 
 
 @dataclasses.dataclass

@@ -142,6 +142,8 @@ def render_episode(
     if replay is not None:
         report.failures.update(replay.failures)
     if next_frame != length:
-        raise DatasetError(f'{scan.source}: rendered {next_frame} of {length} frames '
-                           '(the recording changed since the first pass?)')
+        why = '; '.join(f'{reason} (x{count})' for reason, count in report.failures.most_common(3))
+        raise DatasetError(f'{scan.source}: rendered {next_frame} of {length} frames: '
+                           + (f'frames that could not be read: {why}' if why
+                              else 'the recording changed since the first pass?'))
     return report
