@@ -97,11 +97,13 @@ def check_overlay(recording: Path) -> list[FrameCheck]:
             continue
         raw = raws.pop(stamp, None)
         t = int(np.argmin(np.abs(taxel_stamps - stamp)))
-        j = int(np.searchsorted(joint_stamps, stamp, side='right')) - 1
-        if raw is None or abs(taxel_stamps[t] - stamp) > 15_000_000 or j < 0:
+        j = int(np.searchsorted(joint_stamps, stamp, side='left'))
+        if raw is None or abs(taxel_stamps[t] - stamp) > 15_000_000 or not 0 < j < len(joints):
             continue
         drawn = (np.abs(image_to_numpy(msg).astype(int) - raw.astype(int)).max(axis=2) > DRAWN).astype(np.uint8)
-        sim.set_joint_positions(joints[j][1])
+        (t0, before), (t1, after) = joints[j - 1], joints[j]  # bracketing the stamp: interpolated, as the overlay
+        w = (stamp - t0) / (t1 - t0)
+        sim.set_joint_positions({name: before[name] + w * (after[name] - before[name]) for name in before})
         cam_m_base = np.linalg.inv(sim.body_pose(camera.parent) @ camera.parent_M_cam)
         markers = np.zeros_like(drawn)
         paths = []

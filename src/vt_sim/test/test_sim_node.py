@@ -41,8 +41,15 @@ def graph():
             'taxels': ('vt_msgs/msg/TaxelArray', '/vt/taxels'),
             'raw': ('vt_msgs/msg/TaxelArray', '/vt/taxels/raw'),
         }
+        seen['arrivals'] = []  # (key, stamp) of joints and external images, in the order they arrived
+
+        def on_message(msg, key: str) -> None:
+            seen[key].append(msg)
+            if key in ('joints', 'image'):
+                seen['arrivals'].append((key, stamp_to_ns(msg.header.stamp)))
+
         for key, (msgtype, topic) in subscriptions.items():
-            probe.create_subscription(msgtype, topic, lambda m, k=key: seen[k].append(m), SENSOR_DATA)
+            probe.create_subscription(msgtype, topic, lambda m, k=key: on_message(m, k), SENSOR_DATA)
         backend = SimBackend(BackendOptions(clock_ns=probe.now_ns, arm_joints=tuple(f'joint{i}' for i in range(1, 8)),
                                             ctx=probe))
         backend.connect()
@@ -68,6 +75,21 @@ def test_rates_stamps_and_formats(graph) -> None:
     assert np.all(np.diff(stamps) > 0) and abs(stamps[-1] - ex.now_ns()) < 20_000_000
     frame = taxels_to_numpy(seen['taxels'][-1])
     assert frame.normalized and np.abs(frame.readings).max() < 0.1  # nothing touches the pads
+
+
+def test_images_arrive_after_the_joint_states_bracketing_their_stamp(graph) -> None:
+    """As on a robot, where the camera lags the arm: an overlay drawing a frame on arrival can interpolate."""
+    ex, _, seen, _ = graph
+    ex.spin_for(1.0)
+    images = 0
+    for i, (key, stamp) in enumerate(seen['arrivals']):
+        if key != 'image':
+            continue
+        joints = [s for k, s in seen['arrivals'][:i] if k == 'joints']
+        assert joints[-1] >= stamp, f'image at {stamp} arrived before a joint state at or after it'
+        assert any(s <= stamp for s in joints), f'no joint state at or before the image at {stamp}'
+        images += 1
+    assert images >= 14
 
 
 def test_a_grasp_and_lift_through_the_backend_shows_contact_and_lifts(graph) -> None:

@@ -155,6 +155,7 @@ class SimNode:
             self._start_ns += int(excess * 1e9)
             self.dropped_s += excess
             target -= excess
+        captured = []  # camera frames go out after this tick's joint states (see CameraOutputs.capture)
         while sim.time + self._dt / 2 < target:
             next_event = min(self._next_tactile, self._next_camera, target)
             steps = max(1, int(round((next_event - sim.time) / self._dt)))
@@ -165,10 +166,13 @@ class SimNode:
                 self._sample_tactile()
                 self._next_tactile += self._tactile_period
             if now >= self._next_camera:
-                self.cameras.publish(self.stamp_ns())
-                self._object_pub.publish(pose_stamped(sim.object_pose(), self.stamp_ns(), sim.rig.robot.base_frame))
+                captured += self.cameras.capture(self.stamp_ns())
+                captured.append((self._object_pub, pose_stamped(sim.object_pose(), self.stamp_ns(),
+                                                                sim.rig.robot.base_frame)))
                 self._next_camera += self._camera_period
         self._publish_joint_states()
+        for publisher, msg in captured:
+            publisher.publish(msg)
 
     def _sample_tactile(self) -> None:
         if self.link is None and self.direct is None:

@@ -22,7 +22,7 @@ def optical_frame_id(camera: str) -> str:
 
 
 class CameraOutputs:
-    """Renders the rig cameras and publishes ``image_topic`` (rgb8) and ``info_topic`` for each.
+    """Renders the rig cameras into ``image_topic`` (rgb8) and ``info_topic`` messages for each.
 
     :param ctx: the sim node's context.
     :param sim: the simulated rig.
@@ -47,16 +47,22 @@ class CameraOutputs:
     def topics(self) -> list[str]:
         return [pub.topic_name for _, _, pub, _ in self._outputs]
 
-    def publish(self, stamp_ns: int) -> None:
-        """Render every camera at the current sim state and publish image + info stamped ``stamp_ns``."""
+    def capture(self, stamp_ns: int) -> list[tuple[Any, Any]]:
+        """Render every camera at the current sim state: the image and info messages, not yet published.
+
+        Rendering now and publishing later lets the sim send the images after the joint states
+        that bracket their stamp, as a camera's pipeline lags the arm's on a robot.
+        """
+        pending = []
         for name, intrinsics, image_pub, info_pub in self._outputs:
             start = time.perf_counter()
             rgb = self.renderer.render(name, copy=True)
             self._render_s += time.perf_counter() - start
-            image_pub.publish(numpy_to_image(rgb, 'rgb8', stamp_ns, intrinsics.frame_id))
+            pending.append((image_pub, numpy_to_image(rgb, 'rgb8', stamp_ns, intrinsics.frame_id)))
             if info_pub is not None:
-                info_pub.publish(intrinsics_to_camera_info(intrinsics, stamp_ns))
+                pending.append((info_pub, intrinsics_to_camera_info(intrinsics, stamp_ns)))
             self.frames += 1
+        return pending
 
     def mean_render_ms(self) -> float:
         return 1000.0 * self._render_s / self.frames if self.frames else 0.0
