@@ -71,15 +71,15 @@ def test_misuse_is_refused_on_the_caller_and_the_bag_stays_writable(tmp_path: Pa
 
 
 def test_a_full_queue_drops_and_counts_instead_of_blocking(tmp_path: Path) -> None:
-    """The writing thread is kept off the GIL (a 30 s switch interval) while 10 x 1 KiB are queued."""
+    """10 x 1 KiB queued while the writing thread cannot take any (this thread holds the queue's lock).
+
+    The lock is re-entrant, so the writes go through it; a timing trick (a long GIL switch
+    interval) was not enough: the drop's log message releases the GIL and lets the thread drain.
+    """
     writer = BackgroundBagWriter(BagWriter(tmp_path / 'bag'), max_queued_bytes=4096)
     payload = b'\x00\x01\x00\x00' + bytes(1020)
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(30.0)
-    try:
+    with writer._cond:  # private, the one way to hold the thread off without sleeping on a race
         accepted = [writer.write_raw('/blob', 'std_msgs/msg/ByteMultiArray', payload, T0 + i) for i in range(10)]
-    finally:
-        sys.setswitchinterval(interval)
     assert accepted == [True] * 4 + [False] * 6
     writer.finish()
     assert writer.dropped == 6 and writer.message_count == 4 and writer.queued_bytes == 0

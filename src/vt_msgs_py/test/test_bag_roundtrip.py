@@ -315,6 +315,22 @@ def test_bag_write_raw_copies_bytes_untouched(sample: tuple[Path, dict], tmp_pat
     assert list(open_bag(tmp_path / 'copy')) == source
 
 
+def test_bag_write_raw_of_a_reused_buffer_keeps_each_message(tmp_path: Path) -> None:
+    """A replay draws every frame into one bytearray: each write must keep the bytes of its moment."""
+    buffer = bytearray(b'\x00\x01\x00\x00' + bytes(64))
+    view_source = bytearray(b'\x00\x01\x00\x00' + bytes(range(16)))
+    with BagWriter(tmp_path / 'bag') as out:
+        for i in range(3):
+            buffer[4:] = bytes([i]) * 64
+            out.write_raw('/blob', 'std_msgs/msg/ByteMultiArray', buffer, T0 + i)
+        out.write_raw('/blob', 'std_msgs/msg/ByteMultiArray', memoryview(view_source), T0 + 3)
+        buffer[4:] = bytes([9]) * 64
+        view_source[4:] = bytes(16)
+    got = [m.data for m in open_bag(tmp_path / 'bag')]
+    assert got[:3] == [b'\x00\x01\x00\x00' + bytes([i]) * 64 for i in range(3)]
+    assert got[3] == b'\x00\x01\x00\x00' + bytes(range(16))
+
+
 def test_bag_writer_refuses_existing_folder_and_bad_input(tmp_path: Path) -> None:
     (tmp_path / 'full').mkdir()
     (tmp_path / 'full' / 'x.txt').write_text('x')

@@ -273,7 +273,10 @@ class BagWriter:
             if span >= self._max_span_ns:
                 self.flush()
         entry.count += 1
-        self._mcap.add_message(entry.channel_id, log_time, bytes(data), publish_time, entry.count)
+        # mcap copies the data into the open chunk at once (this writer always chunks), so a
+        # bytearray the caller reuses needs no copy of its own; a memoryview may not count bytes
+        payload = data if isinstance(data, (bytes, bytearray)) else bytes(data)
+        self._mcap.add_message(entry.channel_id, log_time, payload, publish_time, entry.count)
         self._chunk_min = log_time if self._chunk_min is None else min(self._chunk_min, log_time)
         self._chunk_max = max(self._chunk_max, log_time)
         self._first = log_time if self._first is None else min(self._first, log_time)
