@@ -7,6 +7,13 @@ Two clocks, as DESIGN.md asks:
 * ``realtime=True`` (the demo, anything with a pty, a socket or a policy server in the loop): the
   wall clock; other threads may publish, complete futures and ``call_soon_threadsafe``.
 
+On the wall clock, stamps are the system time (as ROS stamps with it), but waiting is measured
+on the steady clock: when the system clock is stepped (NTP or chrony at boot, an operator),
+every pending deadline moves with the step, as rcl moves its timers on a time jump, so a
+backward step of an hour does not freeze the graph for an hour and a forward step does not fire
+an hour of timer periods or bag messages at once. Steps are counted in
+:attr:`Executor.clock_step_ns` and logged; the NTP slew of a few hundred ppm is not a step.
+
 Every message is delivered in stamp order (its publish time on this clock), FIFO within one
 stamp, to every subscription whose resolved topic matches; messages are passed by reference,
 as ROS intra-process delivery does, so subscribers must not mutate them. Callbacks run on the
@@ -31,6 +38,11 @@ from vt_runtime.inprocess_context import InProcessContext, TopicBus
 _LOG = logging.getLogger('vt.executor')
 #: How often pending coroutines are re-polled on the wall clock while nothing else happens.
 _TASK_POLL_S = 0.001
+#: A change of (system time - steady time) larger than this is a step of the system clock. ntpd
+#: steps only offsets over 128 ms and chrony's makestep is usually 1 s: smaller ones are slewed.
+CLOCK_STEP_NS = 50_000_000
+#: Longest wait on the wall clock before looking at the system clock again.
+_MAX_WAIT_S = 0.5
 
 Tap = Callable[[str, str, Any, int], None]
 
@@ -40,11 +52,20 @@ class Executor:
 
     :param realtime: wall clock (``True``) or event-driven simulated clock (``False``).
     :param start_ns: initial time of the simulated clock, nanoseconds (ignored in real time).
+    :param system_clock: the system time in ns (default ``time.time_ns``); a test passes a clock it
+        can step, since stepping the real one needs root and disturbs the whole machine.
     """
 
-    def __init__(self, realtime: bool = False, start_ns: int = 0) -> None:
+    def __init__(self, realtime: bool = False, start_ns: int = 0,
+                 system_clock: Callable[[], int] = time.time_ns) -> None:
         self.realtime = realtime
         self._sim_now_ns = int(start_ns)
+        self._system_clock = system_clock
+        #: system time - steady time at the last look (what a step changes)
+        self._system_minus_steady = self._clock_offset()
+        #: Sum of the system-clock steps followed so far (ns; negative: stepped backwards).
+        #: Whoever keeps wall-clock deadlines of its own (timers, the bag player) adds its change.
+        self.clock_step_ns = 0
         self._cond = threading.Condition(threading.RLock())
         self._events: list[tuple[int, int, Callable[[], Any]]] = []
         self._seq = itertools.count()
@@ -63,8 +84,35 @@ class Executor:
     def now_ns(self) -> int:
         """Current time of this executor's clock, integer nanoseconds."""
         if self.realtime:
-            return time.time_ns()
+            return self._system_clock()
         return self._sim_now_ns
+
+    def _clock_offset(self) -> int:
+        """system time - steady time, read as a tight pair (a preemption between the reads is retried)."""
+        best = None
+        for _ in range(3):
+            before = time.monotonic_ns()
+            system = self._system_clock()
+            gap = time.monotonic_ns() - before
+            offset = system - (before + gap // 2)
+            if best is None or gap < best[0]:
+                best = (gap, offset)
+            if gap < 1_000_000:
+                break
+        return best[1]
+
+    def _follow_clock_steps(self) -> None:
+        """Move every pending deadline by a step of the system clock (call with ``_cond`` held)."""
+        offset = self._clock_offset()
+        step = offset - self._system_minus_steady
+        if abs(step) < CLOCK_STEP_NS:
+            return  # slew (or nothing): deadlines stay on the system clock, which is right
+        self._system_minus_steady = offset
+        self.clock_step_ns += step
+        # the same shift for every entry keeps the heap ordered
+        self._events = [(due + step, seq, action) for due, seq, action in self._events]
+        _LOG.warning('the system clock stepped by %+.3f s; %d pending events (timers, bag messages) moved with it',
+                     step / 1e9, len(self._events))
 
     # --- graph construction --------------------------------------------------------------------
     def create_context(
@@ -177,7 +225,8 @@ class Executor:
                 return action
             deadline = None if timeout_s is None else time.monotonic() + timeout_s
             while True:
-                now = time.time_ns()
+                self._follow_clock_steps()
+                now = self._system_clock()
                 if self._events and self._events[0][0] <= now:
                     return heapq.heappop(self._events)[2]
                 if self._shutdown:
@@ -192,18 +241,19 @@ class Executor:
                     wait = remaining if wait is None else min(wait, remaining)
                 if wait is not None and wait <= 0:
                     continue
-                self._cond.wait(wait)
+                self._cond.wait(_MAX_WAIT_S if wait is None else min(wait, _MAX_WAIT_S))
                 if self._tasks:
                     return None  # let the caller poll tasks
 
     def spin_until(self, predicate: Callable[[], bool], timeout_s: float = 10.0) -> bool:
         """Process events until ``predicate()`` holds; False after ``timeout_s`` of this clock."""
         deadline = self.now_ns() + int(timeout_s * 1e9)
+        steady_deadline = time.monotonic() + timeout_s  # the wall clock's: immune to clock steps
         while not predicate():
             if self._shutdown:
                 return False
             if self.realtime:
-                remaining = (deadline - self.now_ns()) / 1e9
+                remaining = steady_deadline - time.monotonic()
                 if remaining <= 0:
                     return False
                 self.spin_once(min(remaining, 0.05))
@@ -223,11 +273,12 @@ class Executor:
 
     def spin_for(self, seconds: float) -> None:
         """Run every event due within the next ``seconds`` of this clock; the clock ends there."""
-        end = self.now_ns() + int(seconds * 1e9)
         if self.realtime:
-            while (remaining := (end - time.time_ns()) / 1e9) > 0 and not self._shutdown:
+            end_s = time.monotonic() + seconds  # immune to clock steps
+            while (remaining := end_s - time.monotonic()) > 0 and not self._shutdown:
                 self.spin_once(remaining)
             return
+        end = self.now_ns() + int(seconds * 1e9)
         while self._events and self._events[0][0] <= end and not self._shutdown:
             self.spin_once()
         if self._shutdown:

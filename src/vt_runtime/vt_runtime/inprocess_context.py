@@ -91,14 +91,17 @@ class _Timer:
         self._ctx, self.period_ns, self._callback = ctx, int(period_s * 1e9), callback
         self.cancelled = False
         self._due = ctx.executor.now_ns() + self.period_ns
+        self._steps_ns = ctx.executor.clock_step_ns  # the executor moved this deadline with any step since
         ctx.executor.schedule(self._due, self._fire)
 
     def _fire(self) -> None:
         if self.cancelled or self._ctx.destroyed:
             return
         executor = self._ctx.executor
-        # Next deadline from the previous one (no drift); in real time skip missed periods.
-        self._due += self.period_ns
+        # Next deadline from the previous one (no drift), moved with any step of the system clock
+        # as the executor moved the pending one; in real time skip missed periods.
+        self._due += self.period_ns + executor.clock_step_ns - self._steps_ns
+        self._steps_ns = executor.clock_step_ns
         if executor.realtime and self._due < executor.now_ns():
             missed = (executor.now_ns() - self._due) // self.period_ns + 1
             self._due += missed * self.period_ns

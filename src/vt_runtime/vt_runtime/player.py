@@ -61,11 +61,12 @@ class Player:
         self._lookahead_ns = int(lookahead_s * 1e9)
         if offset_ns is None:
             offset_ns = executor.now_ns() - self.info.start_ns if getattr(executor, 'realtime', False) else 0
-        self.offset_ns = int(offset_ns)
+        self._offset_ns = int(offset_ns)
+        self._steps_ns = getattr(executor, 'clock_step_ns', 0)
         self._next: BagMessage | None = None
         self._started = False
         self._exhausted = False
-        self.last_stamp_ns: int | None = None
+        self._last_log_ns: int | None = None
         self.decoded = 0
         self.copied_raw = 0
         self.skipped = 0
@@ -80,6 +81,11 @@ class Player:
                     recorder.declare(self._remap.get(name, name), topic.msgtype, topic.qos)
 
     @property
+    def offset_ns(self) -> int:
+        """Executor time minus bag log time; on the wall clock it follows steps of the system clock."""
+        return self._offset_ns + getattr(self._executor, 'clock_step_ns', 0) - self._steps_ns
+
+    @property
     def start_ns(self) -> int:
         """Executor time of the bag's first message."""
         return self.info.start_ns + self.offset_ns
@@ -92,7 +98,13 @@ class Player:
     @property
     def done(self) -> bool:
         """Every message was handed over and the executor's clock has passed the last one."""
-        return self._exhausted and (self.last_stamp_ns is None or self._executor.now_ns() >= self.last_stamp_ns)
+        last = self.last_stamp_ns
+        return self._exhausted and (last is None or self._executor.now_ns() >= last)
+
+    @property
+    def last_stamp_ns(self) -> int | None:
+        """Executor time of the last message handed over (on today's offset: it follows clock steps)."""
+        return None if self._last_log_ns is None else self._last_log_ns + self.offset_ns
 
     @property
     def injected(self) -> int:
@@ -130,7 +142,7 @@ class Player:
     def _hand_over(self, message: BagMessage) -> None:
         topic = self._remap.get(message.topic, message.topic)
         stamp = message.log_time_ns + self.offset_ns
-        self.last_stamp_ns = stamp
+        self._last_log_ns = message.log_time_ns
         if subscriber_count(self._executor, topic):
             try:
                 msg = message.decode()
