@@ -79,28 +79,37 @@ def test_server_closing_mid_request_is_a_connection_error(openpi_server):
 
 
 def test_refused_connect_backs_off_then_reconnects_when_the_server_returns(openpi_server):
+    """Real refused connections and a real server; the backoff is read on a clock the test moves."""
     port = free_port()
-    client = make_client(port, backoff_initial_s=0.2, backoff_max_s=1.0)
+    now = [1000.0]  # seconds; only the test advances it, so no pause of the machine shifts the windows
+    client = PolicyClient(ClientConfig(host='127.0.0.1', port=port, connect_timeout_s=2.0, infer_timeout_s=0.5,
+                                       backoff_initial_s=0.2, backoff_max_s=1.0), clock=lambda: now[0])
     start = time.monotonic()
     with pytest.raises(PolicyConnectionError, match='cannot connect'):
         client.connect()
-    assert time.monotonic() - start < 1.0
+    assert time.monotonic() - start < 1.0  # refused at once, not after the connect timeout
+    assert client.backoff_remaining_s() == pytest.approx(0.2)
     with pytest.raises(PolicyConnectionError, match='backing off'):
         client.connect()  # no second dial before the backoff elapsed
     assert client.stats.connect_failures == 1
+    now[0] += 0.19
+    with pytest.raises(PolicyConnectionError, match='backing off'):
+        client.connect()
     # the next failure doubles the wait
-    time.sleep(client.backoff_remaining_s() + 0.01)
+    now[0] += 0.02
     with pytest.raises(PolicyConnectionError, match='cannot connect'):
         client.connect()
-    assert 0.25 < client.backoff_remaining_s() <= 0.4
+    assert client.backoff_remaining_s() == pytest.approx(0.4)
     # bring a server up on that port: after the backoff the client connects and works
     openpi_server.stop()
     openpi_server.start(port)
+    now[0] += 0.41
     deadline = time.monotonic() + 5.0
     while not client.connected and time.monotonic() < deadline:
         try:
             client.connect()
         except PolicyConnectionError:
+            now[0] += 1.0  # past any backoff: the server may need a moment to listen
             time.sleep(0.02)
     assert client.connected
     assert client.infer(OBS).outputs['actions'].shape == (10, 7)

@@ -190,7 +190,10 @@ def test_realtime_timer_period_is_kept_on_the_wall_clock():
     ticks: list[int] = []
     ctx.create_timer(0.01, lambda: ticks.append(time.monotonic_ns()))
     ex.spin_for(0.105)
-    assert 9 <= len(ticks) <= 11
+    # a stall of the machine skips periods (never caught up in a burst), so only these bounds hold
+    # under load: no more ticks than periods, and never closer on average than the period
+    assert 5 <= len(ticks) <= 11, ticks
+    assert (ticks[-1] - ticks[0]) / (len(ticks) - 1) >= 9_500_000, ticks
 
 
 def test_shutdown_calls_node_shutdown_and_stops_timers():

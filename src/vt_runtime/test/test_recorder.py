@@ -65,11 +65,14 @@ def test_a_real_time_recorder_flushes_while_running(tmp_path: Path) -> None:
     ex = Executor(realtime=True)
     recorder = Recorder(ex, tmp_path / 'live', max_chunk_duration_s=60.0)
     _talker(ex, '/a', RELIABLE, 0.05)
-    ex.spin_for(1.3)
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore')  # the bag is unfinished: the reader warns about the cut
-        seen = sum(1 for _ in open_bag(recorder.folder / 'live_0.mcap'))
-    assert seen >= 10  # what a crash now would keep
+    ex.spin_for(1.3)  # past the first periodic flush (1 s); its chunk is written by the writer thread
+
+    def on_disk() -> int:
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')  # the bag is unfinished: the reader warns about the cut
+            return sum(1 for _ in open_bag(recorder.folder / 'live_0.mcap'))
+
+    assert ex.spin_until(lambda: on_disk() >= 10, 10.0), on_disk()  # what a crash now would keep
     recorder.finish()
 
 

@@ -72,7 +72,7 @@ def test_zero_answers_only_once_the_new_baseline_is_in_force(harness) -> None:
     assert not future.done()  # no samples yet: no answer
     for seq in range(5, 9):
         feed.push(frame(50, seq))
-    h.spin_for(0.2)
+    assert h.spin_until(lambda: len(h.raw) == 5)  # the reader thread delivered all 4
     assert not future.done()  # 4 of 5 samples
     assert np.allclose(taxels_to_numpy(h.raw[-1]).readings, 40.0)  # the old baseline stays meanwhile
     feed.push(frame(50, 9))

@@ -36,10 +36,11 @@ def run(harness, tmp_path: Path, faults: Faults, protocol: str = 'vt1', seconds:
     expected = intact(device.ledger)
     if drain:
         h.spin_until(lambda: len(h.raw) >= len(expected), 3.0)
-    h.spin_until(lambda: h.node.reader.reconnects >= device.counters['reopens'], 2.0)  # the last new pty
+    assert h.spin_until(lambda: h.node.reader.reconnects >= device.counters['reopens'], 10.0), (
+        f"{h.node.reader.reconnects} reconnects for {device.counters['reopens']} new ptys")  # the last new pty
     h.spin_for(0.1)
+    h.node.reader.stop()  # before the device closes: its final close is not one of the faults counted
     device.close()
-    h.node.reader.stop()
     return h, device
 
 
@@ -259,11 +260,16 @@ def test_reconnects_to_a_socket_url_without_restarting(harness) -> None:
     frames = [encode_frame(np.full((2, 9, 3), seq - 20), seq, 1_000_000 + seq * 20_000) for seq in range(40)]
     finished = threading.Event()
 
+    harnesses: list = []
+
     def serve() -> None:
-        for burst in (frames[:20], frames[20:]):
+        for k, burst in enumerate((frames[:20], frames[20:]), start=1):
             connection, _ = server.accept()
             with connection:
-                time.sleep(0.15)  # pyserial drains the socket on open: send after it
+                # pyserial drains the socket on open: send once the driver's reader counts this connect
+                deadline = time.monotonic() + 10.0
+                while not (harnesses and harnesses[0].node.reader.connects >= k) and time.monotonic() < deadline:
+                    time.sleep(0.005)
                 for frame in burst:
                     connection.sendall(frame)
                     time.sleep(0.005)
@@ -274,6 +280,7 @@ def test_reconnects_to_a_socket_url_without_restarting(harness) -> None:
     thread.start()
     try:
         h = harness({'port': f'socket://127.0.0.1:{server.getsockname()[1]}', 'baseline_samples': 0})
+        harnesses.append(h)
         assert h.spin_until(lambda: len(h.raw) >= 40, 10.0), len(h.raw)
         assert [int(r[0, 0, 0]) for r in h.readings()] == list(range(-20, 20))
         assert h.node.reader.reconnects >= 1 and h.node.sequence.dropped == 0 and h.node.sequence.resets == 0

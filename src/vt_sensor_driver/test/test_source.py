@@ -134,11 +134,14 @@ def test_reconnects_to_a_pyserial_socket_url_when_the_peer_goes_away() -> None:
     server.settimeout(10.0)
     done = threading.Event()
 
+    readers: list[ReconnectingReader] = []
+
     def serve() -> None:
-        for payload in (b'first connection|', b'second connection|'):
+        for k, payload in enumerate((b'first connection|', b'second connection|'), start=1):
             connection, _ = server.accept()
             with connection:
-                time.sleep(0.1)  # pyserial drains the socket on open: send after it
+                # pyserial drains the socket on open: send once the reader counts this connect
+                wait_for(lambda k=k: bool(readers) and readers[0].connects >= k, 10.0)
                 connection.sendall(payload)
                 time.sleep(0.1)
         done.wait(10.0)
@@ -155,6 +158,7 @@ def test_reconnects_to_a_pyserial_socket_url_when_the_peer_goes_away() -> None:
     url = f'socket://127.0.0.1:{server.getsockname()[1]}'
     reader = ReconnectingReader(lambda: SerialTransport(url, read_timeout_s=0.02), on_chunk,
                                 backoff_s=0.02, backoff_max_s=0.1)
+    readers.append(reader)
     reader.start()
     try:
         assert wait_for(lambda: bytes(received) == b'first connection|second connection|', 10.0), bytes(received)

@@ -119,9 +119,11 @@ def test_pyserial_url_socket_and_its_disconnect() -> None:
     server.bind(('127.0.0.1', 0))
     server.listen(1)
 
+    opened = threading.Event()
+
     def serve() -> None:
         connection, _ = server.accept()
-        time.sleep(0.1)  # pyserial drains the socket on open: send after it
+        opened.wait(10.0)  # pyserial drains the socket on open: send once connect() has returned
         connection.sendall(b'frame bytes')
         time.sleep(0.1)
         connection.close()
@@ -131,6 +133,7 @@ def test_pyserial_url_socket_and_its_disconnect() -> None:
     try:
         transport = SerialTransport(f'socket://127.0.0.1:{server.getsockname()[1]}', read_timeout_s=0.05)
         transport.connect()
+        opened.set()
         reads: list[bytes] = []
         with pytest.raises(TransportError, match='disconnected'):
             for _ in range(40):
