@@ -151,3 +151,43 @@ def test_the_slew_of_ntp_is_not_a_step() -> None:
     _run_bounded(lambda: executor.spin_for(0.3), executor)
     assert executor.clock_step_ns == 0
     executor.shutdown()
+
+
+def test_work_from_other_threads_right_after_a_step_runs_at_once() -> None:
+    """A step while the executor sleeps, then a call, a publish and a new timer from outside: none waits the step.
+
+    The first look at the clock after the step may come from that very call (before the executor
+    wakes); what it schedules is then on the new clock already and must not be moved again.
+    """
+    for step in (HOUR_NS, -HOUR_NS):
+        late = _work_after_a_step(step)
+        assert set(late) == {'called', 'delivered', 'timer', 'step'}, f'step {step / 1e9:+.0f} s: only {late} ran'
+        assert late['called'] < 0.3 and late['delivered'] < 0.3 and late['timer'] < 0.4, late
+        assert abs(late['step'] - step / 1e9) < CLOCK_STEP_NS / 1e9
+
+
+def _work_after_a_step(step: int) -> dict[str, float]:
+    """Seconds from the outside calls to their running, and the step the executor counted (s)."""
+    clock = SteppableClock()
+    executor = Executor(realtime=True, system_clock=clock)
+    probe = executor.create_context('probe')
+    publisher = probe.create_publisher('std_msgs/msg/String', '/a', SENSOR_DATA)
+    ran: dict[str, int] = {}
+    probe.create_subscription('std_msgs/msg/String', '/a', lambda m: ran.setdefault('delivered', time.monotonic_ns()),
+                              SENSOR_DATA)
+    worker = threading.Thread(target=lambda: executor.spin_for(1.0), daemon=True)
+    worker.start()
+    time.sleep(0.1)  # the executor waits for work: it has none
+    clock.offset_ns += step
+    sent = time.monotonic_ns()
+    executor.call_soon_threadsafe(lambda: ran.setdefault('called', time.monotonic_ns()))
+    publisher.publish(new_message('std_msgs/msg/String', data='after the step'))
+    executor.call_soon_threadsafe(lambda: probe.create_timer(0.05, lambda: ran.setdefault('timer', time.monotonic_ns())))
+    worker.join(5.0)
+    if worker.is_alive():
+        executor.request_shutdown('test bound')
+        worker.join(2.0)
+    late = {name: (t - sent) / 1e9 for name, t in ran.items()}
+    late['step'] = executor.clock_step_ns / 1e9
+    executor.shutdown()
+    return late

@@ -82,9 +82,15 @@ class Executor:
 
     # --- clock -------------------------------------------------------------------------------
     def now_ns(self) -> int:
-        """Current time of this executor's clock, integer nanoseconds."""
+        """Current time of this executor's clock, integer nanoseconds.
+
+        On the wall clock a step of the system clock is followed first (any thread may call this):
+        whatever is scheduled from the value returned is on the same side of a step as the heap.
+        """
         if self.realtime:
-            return self._system_clock()
+            with self._cond:
+                self._follow_clock_steps()
+                return self._system_clock()
         return self._sim_now_ns
 
     def _clock_offset(self) -> int:
@@ -105,9 +111,9 @@ class Executor:
         """Move every pending deadline by a step of the system clock (call with ``_cond`` held)."""
         offset = self._clock_offset()
         step = offset - self._system_minus_steady
+        self._system_minus_steady = offset  # every look: a slow drift between the clocks never adds up to a step
         if abs(step) < CLOCK_STEP_NS:
             return  # slew (or nothing): deadlines stay on the system clock, which is right
-        self._system_minus_steady = offset
         self.clock_step_ns += step
         # the same shift for every entry keeps the heap ordered
         self._events = [(due + step, seq, action) for due, seq, action in self._events]
@@ -164,8 +170,33 @@ class Executor:
             heapq.heappush(self._events, (int(due_ns), next(self._seq), action))
             self._cond.notify_all()
 
+    def schedule_when(self, due: Callable[[], int], action: Callable[[], Any]) -> None:
+        """Run ``action`` at the time ``due()`` returns, computed under the lock after any clock step is followed.
+
+        For a deadline derived from the clock (``now + period``, a bag time plus the player's
+        offset): computed outside the lock, a step followed by another thread in between would
+        leave it off by the step.
+        """
+        with self._cond:
+            if self.realtime:
+                self._follow_clock_steps()
+            heapq.heappush(self._events, (int(due()), next(self._seq), action))
+            self._cond.notify_all()
+
+    def schedule_now(self, action: Callable[[int], Any]) -> int:
+        """Run ``action(stamp)`` on the executor thread as soon as possible; returns the stamp (thread-safe).
+
+        The stamp is read and the event queued under one lock, so no step of the system clock
+        can fall between them (the event would then wait, or be early, by the step).
+        """
+        with self._cond:
+            stamp = self.now_ns()
+            heapq.heappush(self._events, (stamp, next(self._seq), lambda: action(stamp)))
+            self._cond.notify_all()
+        return stamp
+
     def call_soon_threadsafe(self, action: Callable[[], Any]) -> None:
-        self.schedule(self.now_ns(), action)
+        self.schedule_now(lambda _stamp: action())
 
     def run_callback(self, label: str, callback: Callable[..., Any], *args: Any) -> Any:
         """Run a node callback; coroutines become tasks; exceptions are logged and counted."""

@@ -50,10 +50,11 @@ class _Publisher:
         self.latched: collections.deque[tuple[Any, int]] = collections.deque(maxlen=max(qos.depth, 1))
 
     def publish(self, msg: Any) -> None:
-        stamp = self._bus.executor.now_ns()
+        # stamped and queued under the executor's lock: a step of the system clock cannot fall between
+        stamp = self._bus.executor.schedule_now(
+            lambda stamp: self._bus.deliver(self.topic_name, self.msg_type, msg, stamp))
         if self.qos.durability is Durability.TRANSIENT_LOCAL:
             self.latched.append((msg, stamp))
-        self._bus.executor.schedule(stamp, lambda: self._bus.deliver(self.topic_name, self.msg_type, msg, stamp))
 
     def get_subscription_count(self) -> int:
         return sum(1 for s in self._bus.subscriptions[self.topic_name] if s.active)
@@ -90,22 +91,28 @@ class _Timer:
             raise ConfigError(f'node {ctx.name!r}', 'timer period', f'{period_s!r} s is not positive')
         self._ctx, self.period_ns, self._callback = ctx, int(period_s * 1e9), callback
         self.cancelled = False
-        self._due = ctx.executor.now_ns() + self.period_ns
-        self._steps_ns = ctx.executor.clock_step_ns  # the executor moved this deadline with any step since
-        ctx.executor.schedule(self._due, self._fire)
+        executor = ctx.executor
+        # deadline, step count and queueing under the executor's lock: a step of the system clock
+        # followed by another thread in between would leave this deadline off by the step
+        with executor._cond:  # the executor's own timers share its lock
+            self._due = executor.now_ns() + self.period_ns
+            self._steps_ns = executor.clock_step_ns  # the executor moves the queued deadline with later steps
+            executor.schedule(self._due, self._fire)
 
     def _fire(self) -> None:
         if self.cancelled or self._ctx.destroyed:
             return
         executor = self._ctx.executor
-        # Next deadline from the previous one (no drift), moved with any step of the system clock
-        # as the executor moved the pending one; in real time skip missed periods.
-        self._due += self.period_ns + executor.clock_step_ns - self._steps_ns
-        self._steps_ns = executor.clock_step_ns
-        if executor.realtime and self._due < executor.now_ns():
-            missed = (executor.now_ns() - self._due) // self.period_ns + 1
-            self._due += missed * self.period_ns
-        executor.schedule(self._due, self._fire)
+        with executor._cond:  # as in __init__
+            now = executor.now_ns()  # first: on the wall clock this follows a step not yet seen
+            # Next deadline from the previous one (no drift), moved with any step of the system
+            # clock as the executor moved the queued one; in real time skip missed periods.
+            self._due += self.period_ns + executor.clock_step_ns - self._steps_ns
+            self._steps_ns = executor.clock_step_ns
+            if executor.realtime and self._due < now:
+                missed = (now - self._due) // self.period_ns + 1
+                self._due += missed * self.period_ns
+            executor.schedule(self._due, self._fire)
         executor.run_callback(f'{self._ctx.name} timer', self._callback)
 
     def cancel(self) -> None:

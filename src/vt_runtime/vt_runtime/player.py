@@ -98,8 +98,9 @@ class Player:
     @property
     def done(self) -> bool:
         """Every message was handed over and the executor's clock has passed the last one."""
+        now = self._executor.now_ns()  # first: it follows a step of the system clock, which moves the last stamp
         last = self.last_stamp_ns
-        return self._exhausted and (last is None or self._executor.now_ns() >= last)
+        return self._exhausted and (last is None or now >= last)
 
     @property
     def last_stamp_ns(self) -> int | None:
@@ -119,7 +120,12 @@ class Player:
         if self._next is None:
             self._exhausted = True
             return
-        self._executor.schedule(self._next.log_time_ns + self.offset_ns, self._pump)
+        self._executor.schedule_when(self._next_due, self._pump)
+
+    def _next_due(self) -> int:
+        """Executor time of the next message (read under the executor's lock: see ``schedule_when``)."""
+        assert self._next is not None
+        return self._next.log_time_ns + self.offset_ns
 
     def _peek(self) -> None:
         if self._next is None and not self._exhausted:
@@ -137,7 +143,7 @@ class Player:
             self._hand_over(message)
             self._peek()
         if self._next is not None:
-            self._executor.schedule(self._next.log_time_ns + self.offset_ns, self._pump)
+            self._executor.schedule_when(self._next_due, self._pump)
 
     def _hand_over(self, message: BagMessage) -> None:
         topic = self._remap.get(message.topic, message.topic)

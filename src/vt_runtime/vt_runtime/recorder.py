@@ -83,14 +83,14 @@ class Recorder:
         executor.add_tap(self._on_message)
         if getattr(executor, 'realtime', False):
             # on the wall clock a quiet graph must not hold data unwritten: flush every second
-            executor.schedule(executor.now_ns() + _FLUSH_PERIOD_NS, self._periodic_flush)
+            executor.schedule_when(lambda: executor.now_ns() + _FLUSH_PERIOD_NS, self._periodic_flush)
 
     def _periodic_flush(self) -> None:
         with self._lock:
             if self._finished:
                 return
             self._writer.flush()
-        self._executor.schedule(self._executor.now_ns() + _FLUSH_PERIOD_NS, self._periodic_flush)
+        self._executor.schedule_when(lambda: self._executor.now_ns() + _FLUSH_PERIOD_NS, self._periodic_flush)
 
     def wants(self, topic: str) -> bool:
         return topic not in self._exclude and (self._only is None or topic in self._only)
