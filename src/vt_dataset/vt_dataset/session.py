@@ -132,7 +132,12 @@ class Session:
             elif self.player is not None and not self.realtime:
                 end_ns = self.player.end_ns + int(_STEP_S * 1e9)
             wall_start = time.monotonic()
-            while not self._done(end_ns):
+            steps = executor.clock_step_ns  # a step of the system clock moves the end with it (see Executor)
+            while True:
+                if end_ns is not None:
+                    end_ns, steps = end_ns + executor.clock_step_ns - steps, executor.clock_step_ns
+                if self._done(end_ns):
+                    break
                 step = _STEP_S if end_ns is None else max(min(_STEP_S, (end_ns - executor.now_ns()) / 1e9), 1e-9)
                 executor.spin_for(step)
             _LOG.debug('session ran %.2f s of wall time', time.monotonic() - wall_start)

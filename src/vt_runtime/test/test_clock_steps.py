@@ -191,3 +191,17 @@ def _work_after_a_step(step: int) -> dict[str, float]:
     late['step'] = executor.clock_step_ns / 1e9
     executor.shutdown()
     return late
+
+
+def test_vt_graph_run_duration_is_kept_across_a_step_either_way() -> None:
+    """``vt-graph run --duration 0.5`` on the wall clock: neither ended by a step forward nor stretched by one back."""
+    from vt_runtime.cli.graph_run import RunConfig, _spin
+
+    for step in (HOUR_NS, -HOUR_NS):
+        clock = SteppableClock()
+        executor = Executor(realtime=True, system_clock=clock)
+        _step_at(executor, clock, 0.1, step)
+        took = _run_bounded(lambda e=executor: _spin(e, RunConfig(Path('g.yaml'), duration_s=0.5, progress=False), None),
+                            executor)
+        assert 0.45 <= took < 2.0, f'step {step / 1e9:+.0f} s: a 0.5 s run took {took:.2f} s'
+        executor.shutdown()

@@ -138,14 +138,18 @@ def _spin(executor: Executor, config: RunConfig, player: Player | None) -> None:
     else:
         end = None  # real time without a bag: until Ctrl-C
     total = None if end is None else (end - begin) / 1e9
+    steps = executor.clock_step_ns  # a step of the system clock moves the end with it (see Executor)
     with tqdm(total=total, unit='s', desc='graph', disable=None if config.progress else True,
               bar_format='{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]') as bar:
         while not executor.shutdown_requested:
-            if end is not None and executor.now_ns() >= end:
-                break
+            now = executor.now_ns()
+            if end is not None:
+                end, steps = end + executor.clock_step_ns - steps, executor.clock_step_ns
+                if now >= end:
+                    break
             if end is None and player is not None and player.done:
                 break
-            step = _STEP_S if end is None else min(_STEP_S, (end - executor.now_ns()) / 1e9)
-            before = executor.now_ns()
+            step = _STEP_S if end is None else min(_STEP_S, (end - now) / 1e9)
+            before, stepped = executor.now_ns(), executor.clock_step_ns
             executor.spin_for(step)
-            bar.update((executor.now_ns() - before) / 1e9)
+            bar.update((executor.now_ns() - before - (executor.clock_step_ns - stepped)) / 1e9)
