@@ -186,7 +186,9 @@ def test_device_time_and_seq_wrap_on_the_wire(harness, tmp_path: Path) -> None:
     assert device.ledger[-1].seq < 1000 and device.ledger[-1].device_time_us < 10**6  # both wrapped
     stamps = np.array([stamp_to_ns(m.header.stamp) for m in h.raw])
     truth = np.array([r.sample_ns for r in device.ledger])
-    assert np.ptp((np.diff(stamps) - np.diff(truth))[50:]) < 300_000  # the wrap leaves no step in the stamps
+    # the wrap leaves no step in the stamps: a wrap taken wrongly steps them by minutes (2^32 us), while
+    # the clock fit's refits move them by a few hundred us on a loaded machine (0.36 ms seen once)
+    assert np.ptp((np.diff(stamps) - np.diff(truth))[50:]) < 1_000_000
 
 
 @pytest.mark.parametrize('protocol', ['csv', 'anyskin'])
