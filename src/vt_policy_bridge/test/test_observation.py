@@ -61,6 +61,30 @@ def test_fresh_inputs_build_and_report_ages(builder):
     assert obs.stamp_ns == NOW - 30 * MS
 
 
+def test_inputs_stamped_in_the_future_after_a_step_back_are_stale_not_fresh(builder):
+    """The system clock stepped back 5 s: what was stamped before it lies in the future.
+
+    A clamped age of 0 would call a camera (or a gripper) that went silent at the step fresh for
+    the length of the step; the arm must hold until inputs stamped on the new clock arrive. A few ms ahead (a
+    publisher's clock slightly ahead) still reads as fresh.
+    """
+    step = 5000 * MS
+    images(builder, NOW + 3 * MS)
+    joints(builder, NOW)
+    assert builder.build(NOW, 'p').ages_ms[EXTERNAL] == 0.0
+    back = NOW - step  # the clock after the step
+    joints(builder, back - 5 * MS)
+    with pytest.raises(StaleObservationError, match=f'^{EXTERNAL} stamped 5003 ms in the future .*limit 200 ms$'):
+        builder.build(back, 'p')
+    images(builder, back - 10 * MS)  # the camera publishes again, on the new clock
+    assert builder.build(back, 'p').ages_ms[EXTERNAL] == pytest.approx(10)
+    # a silent gripper keeps its pre-step stamp while the arm is stamped anew
+    builder.on_joint_state(dict_to_joint_state({'drive_joint': 0.0}, NOW), NOW)
+    builder.on_joint_state(dict_to_joint_state(HOME_JOINTS, back - 5 * MS), back)
+    with pytest.raises(StaleObservationError, match='^joint_states stamped 5000 ms in the future'):
+        builder.build(back, 'p')
+
+
 def test_arm_and_gripper_merge_by_name_each_with_its_own_age(builder):
     """xarm_ros2 publishes the gripper separately (and the arm at 5 Hz): the oldest required joint counts."""
     images(builder, NOW)

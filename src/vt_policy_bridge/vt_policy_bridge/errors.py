@@ -29,7 +29,7 @@ class StaleObservationError(VtError):
     """An observation input is missing or older than its limit; the arm holds.
 
     :param source: what is stale, e.g. ``'joint_states'`` or an image topic.
-    :param age_ms: its age in milliseconds (``None``: never received).
+    :param age_ms: its age in milliseconds (``None``: never received; negative: stamped in the future).
     :param limit_ms: the allowed age in milliseconds.
     """
 
@@ -39,6 +39,9 @@ class StaleObservationError(VtError):
         self.limit_ms = limit_ms
         if age_ms is None:
             text = f'{source} never received, limit {limit_ms:.0f} ms'
+        elif age_ms < 0:
+            text = (f'{source} stamped {-age_ms:.0f} ms in the future (the clock was stepped back, or the '
+                    f'clocks are not in sync), limit {limit_ms:.0f} ms')
         else:
             text = f'{source} {age_ms:.0f} ms old, limit {limit_ms:.0f} ms'
         super().__init__(text)

@@ -6,7 +6,10 @@ name across JointState messages, each joint with its own stamp (xarm_ros2 publis
 gripper separately). An input's age is ``now - header.stamp`` on the node's clock (the receipt
 time when a publisher leaves the stamp at zero); building fails with
 :class:`~vt_policy_bridge.errors.StaleObservationError` naming the first input over its limit,
-e.g. ``joint_states 412 ms old, limit 200 ms``, and the arm holds.
+e.g. ``joint_states 412 ms old, limit 200 ms``, and the arm holds. An input stamped further in
+the future than its limit fails the same way: after the system clock is stepped back (chrony at
+boot), every stamp from before the step lies in the future, and a clamped age of zero would
+keep a camera that has since gone silent "fresh" for the length of the step.
 """
 
 from __future__ import annotations
@@ -139,10 +142,10 @@ class ObservationBuilder:
         return list(self.arm_joints) + ([self.gripper_joint] if self._needs_gripper else [])
 
     def ages_ms(self, now_ns: int) -> dict[str, float | None]:
-        """Age of every input the schema uses, ms (``None``: never received)."""
+        """Age of every input the schema uses, ms (``None``: never received; negative: stamped in the future)."""
         ages: dict[str, float | None] = {}
         stamps = [self._joints[n][1] if n in self._joints else None for n in self._required_joints()]
-        ages[JOINT_STATES] = None if None in stamps else _age(now_ns, min(stamps))  # type: ignore[type-var]
+        ages[JOINT_STATES] = None if None in stamps else _joint_age(now_ns, stamps)  # type: ignore[arg-type]
         for slot in self.schema.images:
             entry = self._images.get(slot.topic)
             ages[slot.topic] = None if entry is None else _age(now_ns, entry[1])
@@ -159,15 +162,15 @@ class ObservationBuilder:
         return limits
 
     def check(self, now_ns: int, only: Sequence[str] | None = None) -> dict[str, float]:
-        """Ages of all inputs (ms); raise for the first one missing or over its limit."""
+        """Ages of all inputs (ms, a few ms in the future read as 0); raise for the first one missing or over its limit."""
         ages = self.ages_ms(now_ns)
         for source, limit in self.limits_ms().items():
             if only is not None and source not in only:
                 continue
             age = ages[source]
-            if age is None or age > limit:
+            if age is None or age > limit or age < -limit:
                 raise StaleObservationError(source, age, limit)
-        return {k: v for k, v in ages.items() if v is not None}
+        return {k: max(0.0, v) for k, v in ages.items() if v is not None}
 
     # --- building ----------------------------------------------------------------------------------
     def robot(self, now_ns: int) -> RobotSnapshot:
@@ -222,7 +225,18 @@ class ObservationBuilder:
 
 
 def _age(now_ns: int, stamp_ns: int) -> float:
-    return max(0.0, (now_ns - stamp_ns) / 1e6)
+    """Signed age, ms: negative for a stamp in the future."""
+    return (now_ns - stamp_ns) / 1e6
+
+
+def _joint_age(now_ns: int, stamps: Sequence[int]) -> float:
+    """The age that decides for the joints: the oldest stamp's, or the newest's when that lies further in the future.
+
+    After a step back, a joint that went silent keeps its pre-step stamp, in the future, while
+    the others are stamped anew: the oldest stamp alone would call it fresh.
+    """
+    oldest, newest = _age(now_ns, min(stamps)), _age(now_ns, max(stamps))
+    return newest if -newest > oldest else oldest
 
 
 def expected_shapes(schema: ObservationSchema, n_arm_joints: int) -> Mapping[str, tuple[tuple[int, ...], str]]:
