@@ -24,7 +24,11 @@ RATE_HZ = 500.0
 
 def run(harness, tmp_path: Path, faults: Faults, protocol: str = 'vt1', seconds: float = 1.0,
         rate_hz: float = RATE_HZ, seed: int = 7, drain: bool = True):
-    device = FakeDevice(protocol, 2, 9, rate_hz=rate_hz, faults=faults, seed=seed, link=str(tmp_path / 'ttyVT'))
+    # corrupted frames: the same bytes every run (see FakeDevice's ideal_clock), so that a CRC-16
+    # collision cannot come and go; the stamp tests keep the device clock on the host's
+    corrupting = bool(faults.bit_flips or faults.drop_bytes or faults.truncate)
+    device = FakeDevice(protocol, 2, 9, rate_hz=rate_hz, faults=faults, seed=seed, link=str(tmp_path / 'ttyVT'),
+                        ideal_clock=corrupting and not faults.clock_drift_ppm)
     device.open()
     h = harness({'port': device.path, 'protocol': protocol, 'baseline_samples': 0})
     assert h.spin_until(lambda: h.node.reader.connected), 'driver never connected'

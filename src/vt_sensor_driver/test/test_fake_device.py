@@ -75,6 +75,25 @@ def test_closing_frame_is_intact_even_when_every_frame_is_corrupted(tmp_path: Pa
     assert stream.endswith(encode_frame(last.readings.astype(int), last.seq, last.device_time_us))
 
 
+def test_an_ideal_clock_sends_the_same_bytes_every_run(tmp_path: Path) -> None:
+    """Same seed, same faults: two runs' streams agree byte for byte (one a prefix of the other)."""
+    streams = []
+    for run in range(2):
+        device = FakeDevice('vt1', 1, 2, rate_hz=400, faults=Faults(drop_bytes=0.3, garbage=0.2), seed=5,
+                            link=str(tmp_path / f'l{run}'), start_device_time_us=2**32 - 5000, ideal_clock=True)
+        device.open()
+        with SerialTransport(device.path) as port:
+            device.start()
+            time.sleep(0.1 + 0.1 * run)
+            device.stop_streaming()
+            streams.append(read_all(port, 0.2))
+        device.close()
+        times = [r.device_time_us for r in device.ledger]
+        assert times == [(2**32 - 5000 + 2500 * k) % 2**32 for k in range(len(times))]  # one period a frame, wrapped
+    short, long = sorted(streams, key=len)
+    assert len(short) > 1000 and long.startswith(short)
+
+
 def test_clock_drift_and_start_values() -> None:
     device = FakeDevice('vt1', 1, 1, faults=Faults(clock_drift_ppm=1000.0), start_device_time_us=2**32 - 10)
     device._clock_origin_ns = 0

@@ -131,12 +131,18 @@ class FakeDevice:
     :param start_device_time_us: first device time (e.g. near 2**32 to test the wrap).
     :param time_valid: send ``vt1`` frames with flags bit 0 set.
     :param write_timeout_s: how long a write waits for a reader that fell behind, seconds.
+    :param ideal_clock: ``device_time_us`` advances by exactly one period per frame instead of
+        following the host clock, so the bytes on the wire depend on the seed alone. For fault
+        tests: a CRC-16 accepts one corrupted frame in 65536 by chance (an inherent limit of
+        the vt1 framing), and with the same bytes every run such a collision is either always
+        there or never, instead of failing one run in a few hundred.
     """
 
     def __init__(self, protocol: str = 'vt1', pads: int = 2, taxels: int = 9, rate_hz: float = 50.0,
                  source: SampleSource | None = None, faults: Faults | None = None, seed: int = 0,
                  link: str | None = None, keep_ledger: bool = True, start_seq: int = 0,
-                 start_device_time_us: int = 0, time_valid: bool = True, write_timeout_s: float = 0.2) -> None:
+                 start_device_time_us: int = 0, time_valid: bool = True, write_timeout_s: float = 0.2,
+                 ideal_clock: bool = False) -> None:
         if protocol not in ('vt1', 'csv', 'anyskin'):
             raise ValueError(f'protocol must be vt1, csv or anyskin, got {protocol!r}')
         if not rate_hz > 0:
@@ -147,6 +153,7 @@ class FakeDevice:
         self.link = link
         self.keep_ledger = keep_ledger
         self.time_valid = time_valid
+        self.ideal_clock = ideal_clock
         self.write_timeout_s = write_timeout_s
         self._stalled = False
         self.ledger: list[FrameRecord] = []
@@ -295,7 +302,11 @@ class FakeDevice:
     def _send(self, readings: np.ndarray, inject_faults: bool = True) -> None:
         faults, rng = (self.faults if inject_faults else Faults()), self._rng
         sample_ns = time.monotonic_ns()
-        device_time = self.device_time_us(sample_ns)
+        if self.ideal_clock:
+            frames = (self._seq - self._seq0) % 2**32
+            device_time = (self._time0 + round(frames * 1e6 / self.rate_hz)) % 2**32
+        else:
+            device_time = self.device_time_us(sample_ns)
         record = FrameRecord(self._seq, device_time, readings, sample_ns)
         payload = self._encode(readings, record.seq, device_time)
         self._seq = (self._seq + 1) % 2**32
