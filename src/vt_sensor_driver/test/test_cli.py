@@ -174,7 +174,7 @@ def test_fake_device_cli_prints_its_pty_and_streams(tmp_path: Path) -> None:
         parser = make_parser('vt1', 2, 9)
         samples = []
         with SerialTransport(link, read_timeout_s=0.05) as port:
-            deadline = time.monotonic() + 1.0
+            deadline = time.monotonic() + 10.0  # 50 frames take 0.17 s at 300 Hz; a loaded machine only delays them
             while time.monotonic() < deadline and len(samples) < 50:
                 samples += parser.feed(port.read())
         assert len(samples) >= 50
