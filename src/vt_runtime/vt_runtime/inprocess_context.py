@@ -91,28 +91,31 @@ class _Timer:
             raise ConfigError(f'node {ctx.name!r}', 'timer period', f'{period_s!r} s is not positive')
         self._ctx, self.period_ns, self._callback = ctx, int(period_s * 1e9), callback
         self.cancelled = False
-        executor = ctx.executor
-        # deadline, step count and queueing under the executor's lock: a step of the system clock
-        # followed by another thread in between would leave this deadline off by the step
-        with executor._cond:  # the executor's own timers share its lock
-            self._due = executor.now_ns() + self.period_ns
-            self._steps_ns = executor.clock_step_ns  # the executor moves the queued deadline with later steps
-            executor.schedule(self._due, self._fire)
+        # each deadline is computed by the executor under its lock (schedule_when), after any step
+        # of the system clock is followed: computed outside, a step in between would leave it off
+        ctx.executor.schedule_when(self._first_due, self._fire)
+
+    def _first_due(self) -> int:
+        self._due = self._ctx.executor.now_ns() + self.period_ns
+        self._steps_ns = self._ctx.executor.clock_step_ns  # the executor moves the queued deadline with later steps
+        return self._due
+
+    def _next_due(self) -> int:
+        """The next deadline from the previous one (no drift), moved with any step of the system clock
+        as the executor moved the queued one; in real time missed periods are skipped."""
+        executor = self._ctx.executor
+        now = executor.now_ns()
+        self._due += self.period_ns + executor.clock_step_ns - self._steps_ns
+        self._steps_ns = executor.clock_step_ns
+        if executor.realtime and self._due < now:
+            self._due += ((now - self._due) // self.period_ns + 1) * self.period_ns
+        return self._due
 
     def _fire(self) -> None:
         if self.cancelled or self._ctx.destroyed:
             return
         executor = self._ctx.executor
-        with executor._cond:  # as in __init__
-            now = executor.now_ns()  # first: on the wall clock this follows a step not yet seen
-            # Next deadline from the previous one (no drift), moved with any step of the system
-            # clock as the executor moved the queued one; in real time skip missed periods.
-            self._due += self.period_ns + executor.clock_step_ns - self._steps_ns
-            self._steps_ns = executor.clock_step_ns
-            if executor.realtime and self._due < now:
-                missed = (now - self._due) // self.period_ns + 1
-                self._due += missed * self.period_ns
-            executor.schedule(self._due, self._fire)
+        executor.schedule_when(self._next_due, self._fire)
         executor.run_callback(f'{self._ctx.name} timer', self._callback)
 
     def cancel(self) -> None:
