@@ -25,6 +25,7 @@ from vt_msgs_py.bag import (
     write_metadata,
 )
 from vt_msgs_py.bag.metadata import BagMetadata
+from vt_msgs_py.convert import numpy_to_image
 from vt_msgs_py.errors import BagError
 from vt_msgs_py.typestore import msg_class, serialize, typestore
 
@@ -329,6 +330,28 @@ def test_bag_write_raw_of_a_reused_buffer_keeps_each_message(tmp_path: Path) -> 
     got = [m.data for m in open_bag(tmp_path / 'bag')]
     assert got[:3] == [b'\x00\x01\x00\x00' + bytes([i]) * 64 for i in range(3)]
     assert got[3] == b'\x00\x01\x00\x00' + bytes(range(16))
+
+
+def test_bag_hd_frame_and_its_overlay_share_a_chunk_every_reader_opens(tmp_path: Path) -> None:
+    """A 1280x720 frame and its overlay in one chunk: the overlay costs only what differs (zstd
+    window of 2**23, past the default), and rosbags, mcap and mcap-ros2-support read it back."""
+    frame = np.random.default_rng(2).integers(0, 255, (720, 1280, 3), dtype=np.uint8)
+    overlay = frame.copy()
+    overlay[300:310, 200:600] = (0, 255, 255)
+    images = [numpy_to_image(frame, 'rgb8', T0, 'external'), numpy_to_image(overlay, 'rgb8', T0, 'external')]
+    topics = ['/camera/color/image_raw', '/camera/color/image_overlay']
+    with BagWriter(tmp_path / 'hd', chunk_size=8 << 20) as out:
+        for topic, image in zip(topics, images, strict=True):
+            out.write(topic, image, T0 + 1)
+    assert (tmp_path / 'hd' / 'hd_0.mcap').stat().st_size < 1.02 * frame.nbytes
+    expected = [serialize(image) for image in images]
+    assert [m.data for m in open_bag(tmp_path / 'hd')] == expected
+    with AnyReader([tmp_path / 'hd']) as reader:
+        assert [bytes(raw) for _, _, raw in reader.messages()] == expected
+    with open(tmp_path / 'hd' / 'hd_0.mcap', 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()], validate_crcs=True)
+        decoded = [(c.topic, bytes(d.data)) for _, c, _, d in reader.iter_decoded_messages()]
+    assert decoded == [(topic, image.tobytes()) for topic, image in zip(topics, (frame, overlay), strict=True)]
 
 
 def test_bag_writer_refuses_existing_folder_and_bad_input(tmp_path: Path) -> None:

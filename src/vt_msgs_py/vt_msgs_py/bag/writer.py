@@ -23,18 +23,18 @@ import functools
 import numbers
 import os
 import struct
-import sys
 from collections.abc import Iterable
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+from mcap.writer import LIBRARY_IDENTIFIER
 from rosbags.interfaces import Qos
 from rosbags.serde import SerdeError
 from rosbags.typesys.base import TypesysError
 
+from vt_msgs_py.bag.mcap_writer import McapWriter
 from vt_msgs_py.bag.metadata import (
     BagMetadata,
     FileInformation,
@@ -47,12 +47,7 @@ from vt_msgs_py.errors import BagError
 from vt_msgs_py.typestore import typestore
 
 DEFAULT_CHUNK_SIZE = 2**20  # bytes; mcap's own default
-_COMPRESSION = {
-    'zstd': CompressionType.ZSTD,
-    'lz4': CompressionType.LZ4,
-    'none': CompressionType.NONE,
-    '': CompressionType.NONE,
-}
+_COMPRESSION = {'zstd': 'zstd', 'lz4': 'lz4', 'none': '', '': ''}  # our name -> MCAP's
 _MESSAGE_OVERHEAD = 31  # bytes of an MCAP Message record besides its data
 _UINT64 = 2**64
 
@@ -122,7 +117,7 @@ class BagWriter:
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
         self._stream: IO[bytes] | None = None
-        self._mcap: Writer | None = None
+        self._mcap: McapWriter | None = None
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
         self._chunk_bytes = 0
@@ -150,7 +145,7 @@ class BagWriter:
             self._stream = open(self.path, 'xb')  # noqa: SIM115 - closed by finish()
         except OSError as exc:
             raise BagError(f'{self.path}: cannot create: {exc.strerror}') from None
-        self._mcap = Writer(self._stream, chunk_size=sys.maxsize, compression=_COMPRESSION[self._compression])
+        self._mcap = McapWriter(self._stream, _COMPRESSION[self._compression])
         self._mcap.start(profile='ros2', library=f'vt_msgs_py/{_VERSION}; {LIBRARY_IDENTIFIER}')
 
     def add_topic(self, topic: str, msgtype: str, qos: Qos | Iterable[Qos] | None = None) -> None:
@@ -273,7 +268,7 @@ class BagWriter:
             if span >= self._max_span_ns:
                 self.flush()
         entry.count += 1
-        # mcap copies the data into the open chunk at once (this writer always chunks), so a
+        # the MCAP writer copies the data into the open chunk at once (it always chunks), so a
         # bytearray the caller reuses needs no copy of its own; a memoryview may not count bytes
         payload = data if isinstance(data, (bytes, bytearray)) else bytes(data)
         self._mcap.add_message(entry.channel_id, log_time, payload, publish_time, entry.count)
