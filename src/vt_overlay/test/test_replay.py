@@ -173,16 +173,23 @@ def test_cli_scale_flag_rig_scale_file_and_baseline_samples(tmp_path: Path) -> N
         main(['replay', str(raw), '--rig', str(RIG), '-o', str(tmp_path / 'x'), '--baseline-samples', 'many', *common])
 
 
-def synthetic_recording(folder: Path, seconds: float) -> Path:
-    """Bench-rig topics: 64x48 frames at 30 Hz, joints and taxels at 100 Hz, in log-time order."""
+def synthetic_recording(folder: Path, seconds: float, size: tuple[int, int] = (64, 48)) -> Path:
+    """Bench-rig topics: frames (flat grey at 64x48, a noisy scene otherwise) at 30 Hz, joints and
+    taxels at 100 Hz, in log-time order."""
     from vt_msgs_py.convert import dict_to_joint_state, numpy_to_image, numpy_to_taxels
 
+    width, height = size
+    rng = np.random.default_rng(5)
     events = [(round(i * 1e9 / 30), 'image') for i in range(int(seconds * 30))]
     events += [(i * 10_000_000, 'fast') for i in range(int(seconds * 100))]
     with BagWriter(folder) as writer:
         for t, kind in sorted(events):
             if kind == 'image':
-                writer.write('/cam/front/image_raw', numpy_to_image(np.full((48, 64, 3), 80, np.uint8), 'rgb8', t, 'f'), t + 5_000_000)
+                if size == (64, 48):
+                    frame = np.full((48, 64, 3), 80, np.uint8)
+                else:
+                    frame = rng.integers(60, 68, (height, width, 3), dtype=np.uint8)
+                writer.write('/cam/front/image_raw', numpy_to_image(frame, 'rgb8', t, 'f'), t + 5_000_000)
             else:
                 writer.write('/joint_states', dict_to_joint_state({'lift': 0.1}, t), t + 1_000_000)
                 writer.write('/vt/taxels', numpy_to_taxels(np.full((2, 9, 3), 0.3), ['left', 'right'], True, t), t + 2_000_000)
@@ -198,3 +205,17 @@ def test_replay_streams_with_a_bounded_window(bench_rig, tmp_path: Path) -> None
         assert stats.drawn == int(seconds * 30) and stats.failures == 0
         held.append(stats.max_pending)
     assert held[1] == held[0] and held[0] <= 12  # a frame waits only for its nearest taxels and the joints after it
+
+
+def test_an_hd_overlay_costs_the_output_only_what_it_draws(bench_rig, tmp_path: Path) -> None:
+    """1280x720 frames: each overlay shares a chunk with its frame and is stored as its differences,
+    so the output is hardly larger than the input (a second full image each would double it)."""
+    source = synthetic_recording(tmp_path / 'hd', 0.2, (1280, 720))
+    stats = replay_job(ReplayJob(source, {'multi_arrows': tmp_path / 'out'}, bench_rig))
+    assert stats.drawn == 6 and stats.failures == 0
+    frames = [m.decode() for m in open_bag(tmp_path / 'out', '/cam/front/image_overlay')]
+    inputs = [m.decode() for m in open_bag(source, '/cam/front/image_raw')]
+    assert all(bytes(a.data) != bytes(b.data) for a, b in zip(frames, inputs, strict=True))  # drawn on
+    size_in = sum(p.stat().st_size for p in source.glob('*.mcap'))
+    size_out = sum(p.stat().st_size for p in (tmp_path / 'out').glob('*.mcap'))
+    assert size_out < 1.1 * size_in
