@@ -121,8 +121,6 @@ class McapWriter:
         self._counts: dict[int, int] = {}
         self._messages = 0
         self._metadata = 0
-        self._start = 0
-        self._end = 0
         # the open chunk: its records, and per channel the (log time, offset) of its messages
         self._chunk = bytearray()
         self._chunk_messages = 0
@@ -175,11 +173,6 @@ class McapWriter:
             self._chunk_start = min(self._chunk_start, log_time)
             self._chunk_end = max(self._chunk_end, log_time)
         self._chunk_messages += 1
-        if self._messages == 0:
-            self._start = self._end = log_time
-        else:
-            self._start = min(self._start, log_time)
-            self._end = max(self._end, log_time)
         self._messages += 1
         self._counts[channel_id] = self._counts.get(channel_id, 0) + 1
 
@@ -249,14 +242,15 @@ class McapWriter:
         summary_start = self._stream.tell()
         summary = RecordBuilder()
         offsets: list[SummaryOffset] = []
+        chunks = self._chunk_indexes  # every message is in one: the file's span is theirs
         statistics = Statistics(
             attachment_count=0,
             channel_count=len(self._channels),
             channel_message_counts=dict(self._counts),
             chunk_count=len(self._chunk_indexes),
             message_count=self._messages,
-            message_end_time=self._end,
-            message_start_time=self._start,
+            message_end_time=max((c.message_end_time for c in chunks), default=0),
+            message_start_time=min((c.message_start_time for c in chunks), default=0),
             metadata_count=self._metadata,
             schema_count=len(self._schemas),
         )
