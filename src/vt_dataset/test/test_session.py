@@ -8,6 +8,9 @@ node or a GUI would on the robot.
 
 from __future__ import annotations
 
+import functools
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +19,8 @@ from vt_dataset.session import Session, SessionConfig
 from vt_msgs_py.bag import bag_info, open_bag
 from vt_msgs_py.errors import ConfigError
 from vt_msgs_py.typestore import new_message
+from vt_runtime import graph_start
+from vt_runtime.executor import Executor
 
 ROOT = Path(__file__).resolve().parents[3]
 SAMPLE = ROOT / 'data' / 'sample'
@@ -77,3 +82,38 @@ def test_bad_sessions_fail_before_anything_runs(tmp_path: Path):
         Session(SessionConfig(GRAPH, tmp_path, 'x'))       # simulated clock, no bag, no duration
     with pytest.raises(ConfigError, match="no node 'nobody'"):
         Session(SessionConfig(GRAPH, tmp_path, 'x', bag=SAMPLE, params=('nobody.alpha:=0.5',)))
+
+
+@pytest.mark.parametrize('step_ns', [3600 * 10**9, -3600 * 10**9], ids=['forward', 'back'])
+def test_a_wall_clock_session_keeps_its_duration_across_a_step_of_the_system_clock(
+        step_ns: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    """``vt-dataset record --duration 0.5`` while chrony or ``date -s`` steps the clock by an hour:
+    neither ended at once by a step forward nor stretched by an hour by a step back.
+
+    Stepping the real clock needs root, so the executor reads the system time plus an offset that
+    a timer of the graph steps; the session runs on a thread with a bound of real time, so a run
+    the step stretched fails the test instead of hanging it.
+    """
+    monkeypatch.chdir(ROOT)
+    offset = [0]
+    monkeypatch.setattr(graph_start, 'Executor',
+                        functools.partial(Executor, system_clock=lambda: time.time_ns() + offset[0]))
+    session = Session(SessionConfig(GRAPH, tmp_path / 'demos', 'x', realtime=True, start=True, duration_s=0.5))
+
+    def probe(s: Session) -> None:
+        def step() -> None:  # once, 0.1 s into the run
+            offset[0] = step_ns
+            timer.cancel()
+        timer = s.executor.create_context('operator').create_timer(0.1, step)
+
+    results: list[object] = []
+    begin = time.monotonic()
+    worker = threading.Thread(target=lambda: results.append(session.run(on_start=probe)), daemon=True)
+    worker.start()
+    worker.join(10.0)
+    if worker.is_alive():
+        session.request_stop('test bound')
+        worker.join(5.0)
+    took = time.monotonic() - begin
+    assert 0.45 <= took < 2.5, f'a 0.5 s session took {took:.2f} s'
+    assert results and abs(session.executor.clock_step_ns - step_ns) < 1_000_000  # the step was followed

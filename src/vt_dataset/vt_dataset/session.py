@@ -101,13 +101,13 @@ class Session:
         """End the session at the next step (thread-safe), as a node's ``request_shutdown`` does."""
         self.executor.request_shutdown(reason)
 
-    def _done(self, end_ns: int | None) -> bool:
+    def _done(self, end_ns: int | None, now_ns: int) -> bool:
         config = self.config
         if self.executor.shutdown_requested:  # a node (NodeContext.request_shutdown) or request_stop
             return True
         if config.episodes is not None and len(self.recorder.episodes) >= config.episodes:
             return True
-        if end_ns is not None and self.executor.now_ns() >= end_ns:
+        if end_ns is not None and now_ns >= end_ns:
             return True
         return end_ns is None and self.player is not None and self.player.done
 
@@ -134,11 +134,12 @@ class Session:
             wall_start = time.monotonic()
             steps = executor.clock_step_ns  # a step of the system clock moves the end with it (see Executor)
             while True:
+                now = executor.now_ns()  # first: reading the clock is what notices a step
                 if end_ns is not None:
                     end_ns, steps = end_ns + executor.clock_step_ns - steps, executor.clock_step_ns
-                if self._done(end_ns):
+                if self._done(end_ns, now):
                     break
-                step = _STEP_S if end_ns is None else max(min(_STEP_S, (end_ns - executor.now_ns()) / 1e9), 1e-9)
+                step = _STEP_S if end_ns is None else max(min(_STEP_S, (end_ns - now) / 1e9), 1e-9)
                 executor.spin_for(step)
             _LOG.debug('session ran %.2f s of wall time', time.monotonic() - wall_start)
         except KeyboardInterrupt:
