@@ -1,18 +1,22 @@
-"""Replay marginal cost per camera frame: ours beside a plain copy and a naive replay, one run.
+"""Replay marginal cost per camera frame: ours beside a plain copy, the I/O floor and a naive replay, one run.
 
 A synthetic recording is written to a memory-backed folder (/dev/shm when it exists): 640x480
 rgb8 Images at 30 Hz (a moving scene with sensor noise) with CameraInfo, the arm's and the gripper's JointStates in separate
 messages at 100 Hz, normalized 2x9 TaxelArrays at 100 Hz (rosbag2 layout, zstd chunks as the
-recorder writes them). Three ways to process it, each writing a new bag with the same writer:
+recorder writes them). Four ways to process it, each writing a new bag with the same writer:
 
-* copy: read every message and write it back unchanged (``write_raw``): the floor of any replay;
+* copy: read every message and write it back unchanged (``write_raw``), with the writer's default
+  chunks: the baseline of the 1.5 x target;
+* floor: the copy, plus every camera frame written a second time as its "overlay" (nothing
+  drawn), in the chunks replay writes: what no overlay replay can go below, since it writes
+  the same messages (not a target; it shows how much of a replay the bag I/O is);
 * ours: ``vt_overlay.replay`` with multi_arrows (all input topics copied, the overlay topic added);
 * naive: decode every message, draw each frame on a full-frame layer, ``cv2.addWeighted`` it over
   the frame, build and serialize a new Image message, copy the rest.
 
 The marginal cost per frame is (time for 2N frames - time for N frames) / N, so start-up
 (imports, URDF, first chunk) cancels out. Times are this process's CPU time, in ``--repeats``
-rounds that run all three one after the other (so that load on a shared machine hits all
+rounds that run all four one after the other (so that load on a shared machine hits all
 alike); the medians over rounds are printed. The process keeps freed frame-sized buffers
 (:func:`vt_overlay.replay_runner.steady_allocator`, as ``vt-overlay replay`` does): otherwise
 page faults add 10-30 % and most of the spread, differently for each approach. Targets
@@ -94,6 +98,15 @@ def copy(src: Path, dst: Path) -> None:
             bag.write_raw(msg.topic, msg.msgtype, msg.data, msg.log_time_ns, msg.publish_time_ns)
 
 
+def floor(src: Path, dst: Path) -> None:
+    overlay = load_rig(RIG).cameras[0].overlay_topic
+    with BagWriter(dst, compression=COMPRESSION, chunk_size=max(1 << 20, int(1.5 * 640 * 480 * 3))) as bag:
+        for msg in open_bag(src):
+            bag.write_raw(msg.topic, msg.msgtype, msg.data, msg.log_time_ns, msg.publish_time_ns)
+            if msg.topic == IMAGE:
+                bag.write_raw(overlay, msg.msgtype, msg.data, msg.log_time_ns, msg.publish_time_ns)
+
+
 def ours(src: Path, dst: Path) -> None:
     replay_job(ReplayJob(src, {'multi_arrows': dst}, RIG, compression=COMPRESSION))
 
@@ -138,16 +151,16 @@ def timed(fn, src: Path, dst: Path) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--frames', type=int, default=150, help='frames of the short recording (the long one has twice as many)')
-    parser.add_argument('--repeats', type=int, default=5, help='rounds; each round runs all three on both recordings')
+    parser.add_argument('--repeats', type=int, default=5, help='rounds; each round runs all four on both recordings')
     parser.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'),
-                        help='chunk compression of the recording and of all three outputs (default zstd, as recorded)')
+                        help='chunk compression of the recording and of all four outputs (default zstd, as recorded)')
     args = parser.parse_args()
     global COMPRESSION
     COMPRESSION = args.compression
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     cv2.setNumThreads(1)
-    steady = steady_allocator()  # as vt-overlay replay does; for all three alike
+    steady = steady_allocator()  # as vt-overlay replay does; for all four alike
     shm = Path('/dev/shm')
     work = Path(tempfile.mkdtemp(prefix='overlay-replay-bench-', dir=shm if shm.is_dir() else None))
     try:
@@ -156,9 +169,9 @@ def main() -> None:
         make_recording(long, 2 * args.frames)
         ours(short, work / 'warm')  # imports, caches
         shutil.rmtree(work / 'warm')
-        marginal: dict[str, list[float]] = {'copy': [], 'ours': [], 'naive': []}
-        for r in range(args.repeats):  # interleaved, so that load from other processes hits all three alike
-            for fn in (copy, ours, naive):
+        marginal: dict[str, list[float]] = {'copy': [], 'floor': [], 'ours': [], 'naive': []}
+        for r in range(args.repeats):  # interleaved, so that load from other processes hits all four alike
+            for fn in (copy, floor, ours, naive):
                 t_long = timed(fn, long, work / f'{fn.__name__}_long_{r}')
                 t_short = timed(fn, short, work / f'{fn.__name__}_short_{r}')
                 marginal[fn.__name__].append((t_long - t_short) / args.frames * 1e3)
@@ -175,6 +188,8 @@ def main() -> None:
         out.write(f'  ours / copy  = {ratio_copy:.2f} (median of rounds; target <= 1.5)\n')
         out.write(f'  ours / naive = {ratio_naive:.2f} (median of rounds; target <= 0.7)\n')
         out.write(f'  beyond the copy: ours {med["ours"] - med["copy"]:.3f} ms, naive {med["naive"] - med["copy"]:.3f} ms per frame\n')
+        out.write(f'  beyond the floor: ours {med["ours"] - med["floor"]:.3f} ms, naive {med["naive"] - med["floor"]:.3f} ms per frame'
+                  f' (floor / naive = {med["floor"] / med["naive"]:.2f})\n')
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
