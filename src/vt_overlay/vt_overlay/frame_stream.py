@@ -58,6 +58,8 @@ TAXEL_BUFFER = 512
 #: JPEG quality of re-encoded compressed frames (the overlay node's default too).
 JPEG_QUALITY = 95
 TAC_VIEW_TOPIC = '/vt/tac_view'
+#: a CDR message with a Header first: 4 bytes encapsulation, then stamp sec (int32) and nanosec (uint32)
+_CDR_AFTER_STAMP = 12
 
 
 class LazyTaxels:
@@ -237,9 +239,14 @@ class FrameStream:
                     frame = LazyTaxels(msg, self.normalizer)
                     self.engine.add_taxels(frame)  # type: ignore[arg-type]
                     self._latest_taxel = max(self._latest_taxel, frame.stamp_ns)
-            elif topic in self.infos and self._last_info.get(topic) != msg.data:  # repeated with every frame
-                self.engine.set_intrinsics(self.infos[topic].name, camera_info_to_intrinsics(msg.decode()))
-                self._last_info[topic] = msg.data
+            elif topic in self.infos:
+                # Cameras repeat their CameraInfo with every frame, stamped anew: bytes 4-12 are the
+                # stamp, everything after it (frame, size, model, D, K, R, P, binning, ROI) is the
+                # calibration, so only a changed calibration is decoded (120 us a frame otherwise)
+                calibration = bytes(msg.data[_CDR_AFTER_STAMP:])
+                if self._last_info.get(topic) != calibration:
+                    self.engine.set_intrinsics(self.infos[topic].name, camera_info_to_intrinsics(msg.decode()))
+                    self._last_info[topic] = calibration
         except VtError as exc:
             self.failures[f'{topic}: {exc}'] += 1
         return None
