@@ -124,3 +124,7 @@ def test_unreadable_or_invalid_yaml(tmp_path) -> None:
     bad.write_text('robot: [unclosed\n')
     with pytest.raises(ConfigError, match='bad.yaml: not valid YAML'):
         load_rig(bad)
+    binary = tmp_path / 'rig.png'  # a wrong file passed as --rig
+    binary.write_bytes(b'\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe')
+    with pytest.raises(ConfigError, match=r'rig\.png: cannot read the rig file: not UTF-8 text'):
+        load_rig(binary)

@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.yaml_file import load_yaml
 from vt_overlay.geometry import pose_matrix
 from vt_overlay.rig_fields import FieldReader, parse_axes, parse_color
 
@@ -324,12 +324,4 @@ def load_rig(path: str | Path) -> Rig:
     :raises ConfigError: naming the file and the field, for unreadable YAML or any bad value.
     """
     source = Path(path).resolve()
-    try:
-        text = source.read_text()
-    except OSError as exc:
-        raise ConfigError(str(path), '', f'cannot read the rig file: {exc.strerror}') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(source.name, '', f'not valid YAML: {exc}') from None
-    return parse_rig(data, source)
+    return parse_rig(load_yaml(path, 'rig file'), source)

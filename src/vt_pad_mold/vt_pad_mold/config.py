@@ -15,9 +15,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.yaml_file import load_yaml
 from vt_pad_mold.layout import Layout, layout_from_rig, parse_layout
 
 
@@ -247,14 +246,7 @@ def load_pad(path: str | Path, rig: str | Path | None = None) -> PadSpec:
     :raises ConfigError: unreadable file, bad YAML, or any bad value, naming file and field.
     """
     source = Path(path)
-    try:
-        text = source.read_text()
-    except OSError as exc:
-        raise ConfigError(str(path), '', f'cannot read the pad file: {exc.strerror}') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(source.name, '', f'not valid YAML: {exc}') from None
+    data = load_yaml(source, 'pad file')
     rig_layout = layout_from_rig(rig) if rig is not None else None
     return parse_pad(data, source.name, source.resolve().parent, rig_layout)
 

@@ -14,9 +14,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.yaml_file import load_yaml
 from vt_pad_mold.config import PadSpec
 
 
@@ -51,12 +50,7 @@ def load_prices(path: str | Path) -> PriceTable:
     :raises ConfigError: unreadable file or a bad item, naming the file and ``items.KEY.field``.
     """
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(str(path), '', f'cannot read the price table: {exc.strerror}') from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(path.name, '', f'not valid YAML: {exc}') from None
+    data = load_yaml(path, 'price table')
     name = path.name
     if not isinstance(data, dict) or not isinstance(data.get('items'), dict):
         raise ConfigError(name, 'items', 'expected a mapping of item -> {description, unit, price}')

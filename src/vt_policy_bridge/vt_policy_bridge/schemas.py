@@ -22,9 +22,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.yaml_file import load_yaml
 
 PRESETS = ('visible_touch_xarm', 'visible_touch_xarm_proprio', 'visible_touch_xarm_tacview', 'droid')
 TRANSFORMS = ('none', 'rot180', 'flipud')
@@ -156,13 +155,7 @@ def preset_path(name: str) -> Path:
 def load_schema(name_or_path: str) -> ObservationSchema:
     """Load a preset by name (``'droid'``) or a schema file by path."""
     path = preset_path(name_or_path) if name_or_path in PRESETS else Path(name_or_path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(str(path), '', f'cannot read: {exc.strerror}') from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), '', f'not valid YAML: {exc}') from None
-    return parse_schema(doc, path.name)
+    return parse_schema(load_yaml(path, 'observation schema'), path.name)
 
 
 class _Reader:

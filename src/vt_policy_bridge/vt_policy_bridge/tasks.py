@@ -18,9 +18,8 @@ import dataclasses
 from importlib import resources
 from pathlib import Path
 
-import yaml
-
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.yaml_file import load_yaml
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,12 +49,7 @@ def default_tasks_path() -> Path:
 def load_tasks(path: str | Path | None = None) -> dict[str, TaskPreset]:
     """All presets of a tasks file (the shipped one by default), validated."""
     source = Path(path) if path else default_tasks_path()
-    try:
-        doc = yaml.safe_load(source.read_text())
-    except OSError as exc:
-        raise ConfigError(str(source), '', f'cannot read: {exc.strerror}') from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(source), '', f'not valid YAML: {exc}') from None
+    doc = load_yaml(source, 'tasks file')
     if not isinstance(doc, dict) or not doc:
         raise ConfigError(source.name, '', 'expected a mapping of task name -> preset')
     tasks: dict[str, TaskPreset] = {}

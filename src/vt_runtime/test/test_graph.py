@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import re
 import textwrap
 from pathlib import Path
 
@@ -108,11 +109,12 @@ def test_a_full_graph_validates_into_frozen_specs(tmp_path: Path) -> None:
 def test_errors_name_file_and_field(tmp_path: Path, body: str, message: str) -> None:
     with pytest.raises(ConfigError) as excinfo:
         load_graph(_write(tmp_path, body))
-    assert str(excinfo.value).startswith(message), str(excinfo.value)
+    # field errors name the file as the graph does ('g.yaml'), a YAML error by the path it was read from
+    assert re.match(rf'(.*/)?{re.escape(message)}', str(excinfo.value)), str(excinfo.value)
 
 
 def test_missing_graph_file(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match='cannot read graph file'):
+    with pytest.raises(ConfigError, match='cannot read the graph file'):
         load_graph(tmp_path / 'nope.yaml')
 
 

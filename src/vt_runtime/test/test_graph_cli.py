@@ -80,7 +80,7 @@ def test_a_failing_callback_is_exit_code_1(tmp_path: Path, test_nodes_dist: str,
         (['run', '{graph}', '--duration', '1', '--param', 'monitor.period_s:=fast'],
          "node 'monitor' parameters: period_s"),
         (['run', '{graph}', '--duration', '1', '--record', '{tmp}'], 'exists and is not empty'),
-        (['check', '{tmp}/missing.yaml'], 'cannot read graph file'),
+        (['check', '{tmp}/missing.yaml'], 'cannot read the graph file'),
     ],
 )
 def test_bad_arguments_and_configs_are_exit_code_2(tmp_path: Path, capsys: pytest.CaptureFixture[str],

@@ -31,9 +31,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from vt_msgs_py.errors import ConfigError
+from vt_msgs_py.yaml_file import load_yaml
 from vt_runtime.names import (
     NAMESPACE_RULE,
     NODE_RULE,
@@ -169,20 +168,12 @@ def load_graph(path: str | Path, check_nodes: bool = True) -> Graph:
     :raises ConfigError: naming the file and field, e.g. ``g.yaml: nodes[1].name: ...``.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding='utf-8')
-    except OSError as exc:
-        raise ConfigError(str(path), '', f'cannot read graph file: {exc.strerror or exc}') from None
-    return parse_graph(text, path, check_nodes=check_nodes)
+    return parse_graph(load_yaml(path, 'graph file'), path, check_nodes=check_nodes)
 
 
-def parse_graph(text: str, path: Path, check_nodes: bool = True) -> Graph:
-    """Validate the text of a graph file; ``path`` names it and anchors relative params files."""
+def parse_graph(document: Any, path: Path, check_nodes: bool = True) -> Graph:
+    """Validate the document of a graph file; ``path`` names it and anchors relative params files."""
     source = path.name
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(source, '', f'not valid YAML: {exc}') from None
     if not isinstance(document, dict):
         raise ConfigError(source, '', 'a graph file must be a mapping with a "nodes:" list')
     unknown = sorted(set(map(str, document)) - _TOP_KEYS)
