@@ -34,7 +34,7 @@ ROSDEP = {
     'launch_ros': 'launch_ros',
 }
 #: top-level module -> PyPI distribution, for what rosdep has no key for
-PIP = {'rosbags': 'rosbags', 'mcap': 'mcap', 'mcap_ros2': 'mcap-ros2-support', 'zstandard': 'zstandard'}
+PIP = {'rosbags': 'rosbags', 'mcap': 'mcap', 'mcap_ros2': 'mcap-ros2-support', 'zstandard': 'zstandard', 'lz4': 'lz4'}
 
 
 def imported_modules(folder: Path) -> set[str]:
