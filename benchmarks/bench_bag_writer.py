@@ -2,7 +2,7 @@
 
 Each round writes ``--pairs`` frame + overlay pairs (rgb8 Images, a noisy moving scene; the
 overlay differs by one drawn line) to a memory-backed file, the way ``vt-overlay replay`` writes
-them: a chunk holds a frame and its overlay. Both writers compress with zstd at level 3; ours
+them: a chunk holds a frame and its overlay (chunk size 1.5 x the frame). Both writers compress with zstd at level 3; ours
 gives each chunk a window covering it (:mod:`vt_msgs_py.bag.mcap_writer`), mcap's uses zstd's
 default window (2 MiB). Printed per size: the median CPU time per pair over ``--repeats``
 rounds and the bytes per pair, for both.
@@ -67,14 +67,15 @@ def main() -> None:
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     steady = steady_allocator()
-    writers: dict[str, Callable[[io.BytesIO], McapWriter | Writer]] = {
-        'ours': lambda out: McapWriter(out, 'zstd'),
-        'mcap': lambda out: Writer(out, chunk_size=sys.maxsize, compression=CompressionType.ZSTD),
-    }
     sys.stdout.write(f'frame + overlay pairs written to MCAP, zstd level 3, one chunk per pair, CPU time,'
                      f' {args.pairs} pairs x {args.repeats} rounds, steady allocator: {steady}\n')
     for width, height in SIZES:
         pairs = frames(width, height, args.pairs)
+        chunk_size = max(1 << 20, int(1.5 * len(pairs[0][0])))  # as vt-overlay replay sizes its chunks
+        writers: dict[str, Callable[[io.BytesIO], McapWriter | Writer]] = {
+            'ours': lambda out, size=chunk_size: McapWriter(out, 'zstd', chunk_size=size),
+            'mcap': lambda out: Writer(out, chunk_size=sys.maxsize, compression=CompressionType.ZSTD),
+        }
         times: dict[str, list[float]] = {name: [] for name in writers}
         sizes: dict[str, int] = {}
         for _ in range(args.repeats):  # interleaved, so that load hits both alike

@@ -125,18 +125,18 @@ class Session:
                 self.recorder.start(self.ctx.now_ns())
             if on_start is not None:
                 on_start(self)
-            begin = executor.now_ns()
+            # a step of the system clock moves the end with it (see Executor.now_and_clock_steps_ns)
+            begin, steps = executor.now_and_clock_steps_ns()
             end_ns: int | None = None
             if config.duration_s is not None:
                 end_ns = begin + int(config.duration_s * 1e9)
             elif self.player is not None and not self.realtime:
                 end_ns = self.player.end_ns + int(_STEP_S * 1e9)
             wall_start = time.monotonic()
-            steps = executor.clock_step_ns  # a step of the system clock moves the end with it (see Executor)
             while True:
-                now = executor.now_ns()  # first: reading the clock is what notices a step
+                now, stepped = executor.now_and_clock_steps_ns()
                 if end_ns is not None:
-                    end_ns, steps = end_ns + executor.clock_step_ns - steps, executor.clock_step_ns
+                    end_ns, steps = end_ns + stepped - steps, stepped
                 if self._done(end_ns, now):
                     break
                 step = _STEP_S if end_ns is None else max(min(_STEP_S, (end_ns - now) / 1e9), 1e-9)

@@ -46,7 +46,7 @@ def written(make: type, compression: str, payloads: list[bytes]) -> bytes:
     if make is Writer:
         drive(Writer(out, chunk_size=sys.maxsize, compression=MCAP_COMPRESSION[compression]), payloads)
     else:
-        drive(McapWriter(out, compression), payloads)
+        drive(McapWriter(out, compression, chunk_size=1 << 20), payloads)
     return out.getvalue()
 
 
@@ -115,7 +115,7 @@ def test_a_repeated_large_message_costs_only_its_differences() -> None:
     overlay = frame.copy()
     cv2.line(overlay, (300, 200), (700, 400), (0, 255, 255), 3, cv2.LINE_AA)
     chunk = bytearray(frame.tobytes() + overlay.tobytes())
-    compress = ChunkCompressor('zstd')
+    compress = ChunkCompressor('zstd', chunk_size=len(chunk))  # replay sizes chunks to the pair
     alone = len(compress(bytearray(frame.tobytes())))
     ours = compress(chunk)
     assert len(ours) < 1.05 * alone
@@ -123,11 +123,13 @@ def test_a_repeated_large_message_costs_only_its_differences() -> None:
     assert zstandard.ZstdDecompressor().decompress(ours) == chunk
 
 
-def test_window_covers_the_chunk_and_stays_in_what_decoders_accept() -> None:
-    compressor = ChunkCompressor('zstd')
-    assert compressor.window_log(1000) == compressor.window_log(1 << 21) == 21  # level 3's own
-    assert compressor.window_log((1 << 21) + 1) == 22
-    assert compressor.window_log(5_529_600) == 23
-    assert compressor.window_log(1 << 40) == 27
+def test_window_covers_the_chunk_up_to_the_chunk_size_and_stays_in_what_decoders_accept() -> None:
+    replay = ChunkCompressor('zstd', chunk_size=1 << 40)
+    assert replay.window_log(1000) == replay.window_log(1 << 21) == 21  # level 3's own
+    assert replay.window_log((1 << 21) + 1) == 22
+    assert replay.window_log(5_529_600) == 23
+    assert replay.window_log(1 << 40) == 27
+    recorder = ChunkCompressor('zstd', chunk_size=1 << 20)  # a lone 1280x720 frame: zstd's own level
+    assert recorder.window_log(2_764_900) == 21
     with pytest.raises(ValueError, match="compression must be one of"):
-        ChunkCompressor('gzip')
+        ChunkCompressor('gzip', 1 << 20)

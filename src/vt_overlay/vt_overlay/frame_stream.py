@@ -59,7 +59,7 @@ TAXEL_BUFFER = 512
 JPEG_QUALITY = 95
 TAC_VIEW_TOPIC = '/vt/tac_view'
 #: a CDR message with a Header first: 4 bytes encapsulation, then stamp sec (int32) and nanosec (uint32)
-_CDR_AFTER_STAMP = 12
+_CDR_STAMP, _CDR_AFTER_STAMP = 4, 12
 
 
 class LazyTaxels:
@@ -241,9 +241,10 @@ class FrameStream:
                     self._latest_taxel = max(self._latest_taxel, frame.stamp_ns)
             elif topic in self.infos:
                 # Cameras repeat their CameraInfo with every frame, stamped anew: bytes 4-12 are the
-                # stamp, everything after it (frame, size, model, D, K, R, P, binning, ROI) is the
-                # calibration, so only a changed calibration is decoded (120 us a frame otherwise)
-                calibration = bytes(msg.data[_CDR_AFTER_STAMP:])
+                # stamp, the 4 before it the byte order, everything after it (frame, size, model,
+                # D, K, R, P, binning, ROI) the calibration; only a changed one is decoded (120 us a
+                # frame otherwise)
+                calibration = bytes(msg.data[:_CDR_STAMP]) + bytes(msg.data[_CDR_AFTER_STAMP:])
                 if self._last_info.get(topic) != calibration:
                     self.engine.set_intrinsics(self.infos[topic].name, camera_info_to_intrinsics(msg.decode()))
                     self._last_info[topic] = calibration

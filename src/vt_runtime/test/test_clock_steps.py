@@ -205,3 +205,18 @@ def test_vt_graph_run_duration_is_kept_across_a_step_either_way() -> None:
                             executor)
         assert 0.45 <= took < 2.0, f'step {step / 1e9:+.0f} s: a 0.5 s run took {took:.2f} s'
         executor.shutdown()
+
+
+def test_the_time_and_the_steps_are_read_as_one_pair() -> None:
+    """A run's end moves by the steps since it was set: the time it is compared with comes with
+    the steps followed up to that reading, not one step more or less."""
+    clock = SteppableClock()
+    executor = Executor(realtime=True, system_clock=clock)
+    now, steps = executor.now_and_clock_steps_ns()
+    assert steps == 0 and abs(now - clock()) < 50_000_000
+    clock.offset_ns -= HOUR_NS
+    now, steps = executor.now_and_clock_steps_ns()  # this reading is the one that notices the step
+    assert abs(steps + HOUR_NS) < 1_000_000 and abs(now - clock()) < 50_000_000
+    simulated = Executor(start_ns=T0)
+    assert simulated.now_and_clock_steps_ns() == (T0, 0)
+    executor.shutdown()

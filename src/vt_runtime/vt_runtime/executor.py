@@ -93,6 +93,16 @@ class Executor:
                 return self._system_clock()
         return self._sim_now_ns
 
+    def now_and_clock_steps_ns(self) -> tuple[int, int]:
+        """``(now_ns(), clock_step_ns)`` read together: a deadline kept outside the heap (a run's
+        end) moves by the steps since it was set, and the time it is compared with must be on
+        the same side of any step (another thread's look at the clock may follow one in between)."""
+        if self.realtime:
+            with self._cond:
+                self._follow_clock_steps()
+                return self._system_clock(), self.clock_step_ns
+        return self._sim_now_ns, self.clock_step_ns
+
     def _clock_offset(self) -> int:
         """system time - steady time, read as a tight pair (a preemption between the reads is retried)."""
         best = None

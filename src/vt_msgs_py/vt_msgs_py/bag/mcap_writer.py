@@ -5,8 +5,8 @@ level and default window. A chunk of camera frames is where that shows: the wind
 level 3, less for small inputs) cannot reach from an overlay back to the frame it was drawn on
 once a frame is over about a megabyte, so a 1280x720 overlay is stored as a full second image
 (measured: 3.8 MB and 20 ms a pair, where 1.9 MB and 14 ms do). Here each chunk is compressed
-at the same level with a window that covers the whole chunk, so a message that repeats an
-earlier one in its chunk costs only its differences, at any frame size. Messages are appended to one
+at the same level with a window that covers the chunk (up to the writer's chunk size), so a
+message that repeats an earlier one in its chunk costs only its differences, at any frame size. Messages are appended to one
 buffer, compressed from it and written without intermediate copies.
 
 Everything else is mcap's: the record classes (:mod:`mcap.records`) write the header, summary,
@@ -61,18 +61,24 @@ _INDEX_HEADER = struct.Struct('<BQHI')  # opcode, record length, channel, record
 class ChunkCompressor:
     """Compresses chunks as MCAP names them (``'zstd'``, ``'lz4'``, ``''``).
 
-    zstd gets a window of at least the chunk's size, so that a message can be stored as a
-    reference to an earlier one anywhere in its chunk, and a hash table grown with the window
-    (by as many bits), so that the positions of the earlier message are still in it when the
+    zstd gets a window reaching back over the writer's ``chunk_size`` (what its caller sized a
+    chunk to hold: replay sizes it to a frame and its overlay), so that a message can be stored
+    as a reference to an earlier one of its chunk, and a hash table grown with the window (by
+    as many bits), so that the positions of the earlier message are still in it when the
     repeat comes (with the window alone, a 1280x720 overlay found its frame only in patches:
-    2.5 MB a pair instead of 1.9). Compressors are kept per window size, since a zstd context
-    is worth reusing.
+    2.5 MB a pair instead of 1.9). A writer with chunks of zstd's default window or less (the
+    recorder's 1 MiB) compresses exactly as zstd's level does: a larger table costs time
+    (20-30 % on 3-8 MB chunks) and only repeats pay it back. Compressors are kept per window
+    size, since a zstd context is worth reusing.
+
+    :param chunk_size: the writer's chunk size, bytes (chunks close once they reach it).
     """
 
-    def __init__(self, compression: str, level: int = ZSTD_LEVEL) -> None:
+    def __init__(self, compression: str, chunk_size: int, level: int = ZSTD_LEVEL) -> None:
         if compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {COMPRESSIONS}, got {compression!r}")
         self.compression = compression
+        self.chunk_size = chunk_size
         self.level = level
         self._zstd: dict[int, zstandard.ZstdCompressor] = {}
         defaults = zstandard.ZstdCompressionParameters.from_level(level)
@@ -80,8 +86,10 @@ class ChunkCompressor:
         self._default_hash_log = defaults.hash_log
 
     def window_log(self, size: int) -> int:
-        """log2 of the zstd window for a chunk of ``size`` bytes (never below the level's own)."""
-        return min(_MAX_WINDOW_LOG, max(self._default_window_log, (max(size, 1) - 1).bit_length()))
+        """log2 of the zstd window for a chunk of ``size`` bytes: covering the chunk up to the
+        writer's chunk size, never below the level's own."""
+        reach = max(min(size, self.chunk_size), 1)
+        return min(_MAX_WINDOW_LOG, max(self._default_window_log, (reach - 1).bit_length()))
 
     def __call__(self, data: bytearray) -> bytes | bytearray:
         if self.compression == 'zstd':
@@ -108,11 +116,12 @@ class McapWriter:
 
     :param stream: a binary stream positioned at its start (``tell()`` gives file offsets).
     :param compression: ``'zstd'``, ``'lz4'`` or ``''`` (none).
+    :param chunk_size: the size at which the caller closes chunks, bytes (sizes zstd's window).
     """
 
-    def __init__(self, stream: IO[bytes], compression: str = 'zstd') -> None:
+    def __init__(self, stream: IO[bytes], compression: str = 'zstd', chunk_size: int = 1 << 20) -> None:
         self._stream = stream
-        self._compress: Callable[[bytearray], bytes | bytearray] = ChunkCompressor(compression)
+        self._compress: Callable[[bytearray], bytes | bytearray] = ChunkCompressor(compression, chunk_size)
         self._compression = compression
         self._schemas: dict[int, Schema] = {}
         self._channels: dict[int, Channel] = {}

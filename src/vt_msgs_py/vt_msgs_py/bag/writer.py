@@ -145,8 +145,8 @@ class BagWriter:
             self._stream = open(self.path, 'xb')  # noqa: SIM115 - closed by finish()
         except OSError as exc:
             raise BagError(f'{self.path}: cannot create: {exc.strerror}') from None
-        self._mcap = McapWriter(self._stream, _COMPRESSION[self._compression])
-        self._mcap.start(profile='ros2', library=f'vt_msgs_py/{_VERSION}; {LIBRARY_IDENTIFIER}')
+        self._mcap = McapWriter(self._stream, _COMPRESSION[self._compression], self._chunk_size)
+        self._mcap.start(profile='ros2', library=f'vt_msgs_py/{_VERSION} (records: {LIBRARY_IDENTIFIER})')
 
     def add_topic(self, topic: str, msgtype: str, qos: Qos | Iterable[Qos] | None = None) -> None:
         """Declare a topic (optional: the first write declares it with the default QoS).

@@ -130,7 +130,8 @@ def run_graph(config: RunConfig) -> RunResult:
 
 
 def _spin(executor: Executor, config: RunConfig, player: Player | None) -> None:
-    begin = executor.now_ns()
+    # a step of the system clock moves the end with it (see Executor.now_and_clock_steps_ns)
+    begin, steps = executor.now_and_clock_steps_ns()
     if config.duration_s is not None:
         end: int | None = begin + int(config.duration_s * 1e9)
     elif player is not None:
@@ -138,18 +139,17 @@ def _spin(executor: Executor, config: RunConfig, player: Player | None) -> None:
     else:
         end = None  # real time without a bag: until Ctrl-C
     total = None if end is None else (end - begin) / 1e9
-    steps = executor.clock_step_ns  # a step of the system clock moves the end with it (see Executor)
     with tqdm(total=total, unit='s', desc='graph', disable=None if config.progress else True,
               bar_format='{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]') as bar:
         while not executor.shutdown_requested:
-            now = executor.now_ns()
+            now, stepped = executor.now_and_clock_steps_ns()
             if end is not None:
-                end, steps = end + executor.clock_step_ns - steps, executor.clock_step_ns
+                end, steps = end + stepped - steps, stepped
                 if now >= end:
                     break
             if end is None and player is not None and player.done:
                 break
             step = _STEP_S if end is None else min(_STEP_S, (end - now) / 1e9)
-            before, stepped = executor.now_ns(), executor.clock_step_ns
             executor.spin_for(step)
-            bar.update((executor.now_ns() - before - (executor.clock_step_ns - stepped)) / 1e9)
+            after, stepped_after = executor.now_and_clock_steps_ns()
+            bar.update((after - now - (stepped_after - stepped)) / 1e9)  # time run, steps left out
