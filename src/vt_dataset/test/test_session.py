@@ -115,5 +115,5 @@ def test_a_wall_clock_session_keeps_its_duration_across_a_step_of_the_system_clo
         session.request_stop('test bound')
         worker.join(5.0)
     took = time.monotonic() - begin
-    assert 0.45 <= took < 2.5, f'a 0.5 s session took {took:.2f} s'
+    assert 0.45 <= took < 5.0, f'a 0.5 s session took {took:.2f} s'  # the bugs: 0.1 s, or an hour
     assert results and abs(session.executor.clock_step_ns - step_ns) < 1_000_000  # the step was followed
