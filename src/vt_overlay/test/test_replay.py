@@ -219,3 +219,30 @@ def test_an_hd_overlay_costs_the_output_only_what_it_draws(bench_rig, tmp_path: 
     size_in = sum(p.stat().st_size for p in source.glob('*.mcap'))
     size_out = sum(p.stat().st_size for p in (tmp_path / 'out').glob('*.mcap'))
     assert size_out < 1.1 * size_in
+
+
+def test_a_recording_with_none_of_the_rigs_cameras_is_refused_naming_what_it_has(tmp_path: Path) -> None:
+    """A rig written for other topic names would give a copy with nothing drawn: refused, before any output."""
+    from vt_msgs_py.testing import shared_data
+
+    other = shared_data('mcap/rerun_rosbag2_humble_sensor_msgs')  # a real recording: /image, /compressed_image
+    with pytest.raises(ConfigError, match=r"cameras: none of the rig's image topics \(/camera/external/color/image_raw, "
+                                          r'/camera/wrist/color/image_raw/compressed\) is in the recording; its image '
+                                          r'topics: /compressed_image, /image'):
+        replay_job(ReplayJob(other, {'multi_arrows': tmp_path / 'out'}, RIG))
+    assert not (tmp_path / 'out').exists()
+
+
+def test_each_missing_rig_topic_is_warned_of_with_the_recordings_own(tmp_path: Path, caplog) -> None:
+    bag = tmp_path / 'renamed'
+    renamed = {'/joint_states': '/joint_state'}
+    with BagWriter(bag) as writer:
+        for msg in open_bag(SAMPLE):
+            if msg.topic != WRIST_IN:
+                writer.write_raw(renamed.get(msg.topic, msg.topic), msg.msgtype, msg.data, msg.log_time_ns)
+    with caplog.at_level('WARNING', logger='vt_overlay.replay_source'):
+        stats = replay_job(ReplayJob(bag, {'multi_arrows': tmp_path / 'out'}, RIG))
+    warned = '\n'.join(caplog.messages)
+    assert f"camera 'wrist': {WRIST_IN} is not in the recording (its image topics: {EXT_IN})" in warned
+    assert '/joint_states is not in the recording (its JointState topics: /joint_state; set robot.joint_state_topic' in warned
+    assert stats.frames == 45 and stats.drawn == 0 and stats.unchanged == 45  # no joints: passed unchanged

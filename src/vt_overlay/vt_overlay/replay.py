@@ -35,7 +35,7 @@ from vt_overlay.frame_stream import (
 )
 from vt_overlay.overlay_engine import FrameStatus
 from vt_overlay.preview import Preview, PreviewPicker, crop_box, make_preview, to_rgb
-from vt_overlay.replay_source import robot_model, taxel_source
+from vt_overlay.replay_source import check_topics, robot_model, taxel_source
 from vt_overlay.rig import load_rig
 
 
@@ -99,6 +99,7 @@ class Replayer:
         self.rig = load_rig(job.rig)
         robot = robot_model(self.rig)
         self.info = bag_info(job.input)
+        check_topics(self.rig, self.info.topics, str(job.input))
         self.stats = ReplayStats(str(job.input))
         source = taxel_source(self.rig, self.info.topics, str(job.input), job.scale, job.baseline_samples)
         self.stream = FrameStream(self.rig, robot, source, self.rig.overlay.tac_view, job.jpeg_quality)

@@ -8,17 +8,21 @@ explicit scale is given; otherwise ``<topic>/raw``, normalized as the driver doe
 ``sensor.scale_file``; read by :func:`vt_msgs_py.scale_file.load_scale`) and a baseline of the
 first ``baseline_samples`` raw samples (never drawn); a recording with no taxels at all is drawn
 with position markers only, and one with only raw taxels and no scale file anywhere is refused.
+A recording that holds none of the rig's cameras is refused too, naming the image topics it has
+(a rig written for other topic names would otherwise give a copy with nothing drawn), and every
+other rig topic it lacks is warned of.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from pathlib import Path
 
 import numpy as np
 
+from vt_msgs_py.bag import TopicInfo
 from vt_msgs_py.errors import ConfigError
 from vt_msgs_py.scale_file import load_scale
 from vt_overlay.kinematics import RobotModel
@@ -77,6 +81,38 @@ def taxel_source(rig: Rig, topics: Collection[str], source: str, scale: str | Pa
     names = [p.name for p in rig.sensor.pads]
     return TaxelSource(raw, load_scale(scale_file, names, rig.sensor.taxels_per_pad)[1], tuple(names),
                        int(baseline_samples))
+
+
+_IMAGE_TYPES = ('sensor_msgs/msg/Image', 'sensor_msgs/msg/CompressedImage')
+
+
+def check_topics(rig: Rig, topics: Mapping[str, TopicInfo], source: str) -> None:
+    """Refuse a recording that holds none of the rig's cameras; warn of each rig topic it lacks.
+
+    Both name the topics of that type the recording has, since the usual cause is a rig file
+    written for another driver's topic names (``/camera/color/image_raw`` against ``/image``).
+
+    :param topics: the recording's topics (:func:`vt_msgs_py.bag.bag_info`).
+    :param source: the recording, named in the messages.
+    :raises ConfigError: no image topic of the rig's cameras is in the recording.
+    """
+    images = sorted(t for t, info in topics.items() if info.msgtype in _IMAGE_TYPES)
+    has = f'its image topics: {", ".join(images)}' if images else 'it has no image topic'
+    missing = [cam for cam in rig.cameras if cam.image_topic not in topics]
+    if len(missing) == len(rig.cameras):
+        wanted = ', '.join(cam.image_topic for cam in rig.cameras)
+        raise ConfigError(source, 'cameras', f"none of the rig's image topics ({wanted}) is in the recording; {has} "
+                                             f'(set cameras[].image_topic in {rig.source.name})')
+    for cam in missing:
+        _log.warning('%s: camera %r: %s is not in the recording (%s): it gets no overlay',
+                     source, cam.name, cam.image_topic, has)
+    joint_topic = rig.robot.joint_state_topic
+    if joint_topic not in topics:
+        states = sorted(t for t, info in topics.items() if info.msgtype == 'sensor_msgs/msg/JointState')
+        found = f'its JointState topics: {", ".join(states)}' if states else 'it has no JointState topic'
+        _log.warning('%s: %s is not in the recording (%s; set robot.joint_state_topic in %s): '
+                     'frames pass unchanged, with no joint positions to place the pads',
+                     source, joint_topic, found, rig.source.name)
 
 
 def robot_model(rig: Rig, urdf: str | Path | None = None) -> RobotModel:
