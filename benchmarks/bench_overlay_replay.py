@@ -28,6 +28,7 @@ page faults add 10-30 % and most of the spread, differently for each approach. T
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import shutil
 import sys
@@ -160,6 +161,9 @@ def main() -> None:
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     cv2.setNumThreads(1)
+    # the synthetic recording has the rig's external camera only: replay's warning that the wrist
+    # camera is missing would repeat for every run
+    logging.getLogger('vt_overlay.replay_source').setLevel(logging.ERROR)
     steady = steady_allocator()  # as vt-overlay replay does; for all four alike
     shm = Path('/dev/shm')
     work = Path(tempfile.mkdtemp(prefix='overlay-replay-bench-', dir=shm if shm.is_dir() else None))
