@@ -220,3 +220,37 @@ def test_the_time_and_the_steps_are_read_as_one_pair() -> None:
     simulated = Executor(start_ns=T0)
     assert simulated.now_and_clock_steps_ns() == (T0, 0)
     executor.shutdown()
+
+
+def test_rates_stale_statuses_and_silent_topics_count_from_a_step_back() -> None:
+    """After the clock steps back an hour, everything received before lies in the future: rates
+    start again, a status not updated again goes STALE and a topic that fell silent is reported
+    silent after their usual limits, not an hour later."""
+    from vt_runtime.diagnostics import Counters, DiagnosticsPublisher
+    from vt_runtime.topic_monitor import TopicMonitorNode
+
+    clock = SteppableClock()
+    executor = Executor(realtime=True, system_clock=clock)
+    ctx = executor.create_context('driver')
+    counters = Counters(ctx.now_ns, window_s=1.0)
+    # both publish every 50 ms, as they would (1 s by default): each look after the step counts from it
+    diagnostics = DiagnosticsPublisher(ctx, 'pads', period_s=0.05, stale_after_s=0.2)
+    monitor = executor.spawn(TopicMonitorNode, 'monitor', parameters={
+        'topics': ['/vt/taxels'], 'types': ['std_msgs/msg/String'], 'period_s': 0.05, 'stale_after_s': 0.2})
+    publisher = ctx.create_publisher('std_msgs/msg/String', '/vt/taxels', SENSOR_DATA)
+    for _ in range(5):
+        counters.increment('frames')
+        publisher.publish(new_message('std_msgs/msg/String', data='x'))
+        executor.spin_for(0.02)
+    diagnostics.update('link', 'OK', 'streaming')
+    assert counters.rate('frames') > 0 and monitor.summary()['/vt/taxels']['count'] == 5
+    clock.offset_ns -= HOUR_NS  # the pads fall silent as the clock steps back
+    executor.spin_for(0.5)
+    assert counters.rate('frames') == 0.0 and counters.count('frames') == 5
+    level, message, _ = diagnostics.statuses()['link']
+    assert level == 3 and message.startswith('no update for')  # STALE
+    age = monitor.summary()['/vt/taxels']['age_s']
+    assert age is not None and 0.2 < age < 5.0, age
+    counters.increment('frames')
+    assert counters.rate('frames') > 0
+    executor.shutdown()

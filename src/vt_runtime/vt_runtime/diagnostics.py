@@ -90,9 +90,17 @@ class DiagnosticsPublisher:
             self._statuses.pop(name, None)
 
     def statuses(self) -> dict[str, tuple[int, str, dict[str, str]]]:
-        """The current ``{name: (level, message, values)}``, as they would be published now."""
+        """The current ``{name: (level, message, values)}``, as they would be published now.
+
+        A status stamped after now was set before the clock stepped back (chrony's makestep, an
+        operator's ``date -s``): its age is counted from now, so a status that is not updated
+        again goes STALE ``stale_after_s`` after the step instead of after the step's length.
+        """
         now = self._ctx.now_ns()
         with self._lock:
+            for name, (level, message, values, stamp) in list(self._statuses.items()):
+                if stamp > now:
+                    self._statuses[name] = (level, message, values, now)
             items = list(self._statuses.items())
         return {name: self._effective(entry, now) for name, entry in items}
 
@@ -138,7 +146,9 @@ class Counters:
     Nodes count what they survive (``crc_errors``, ``frames_passed_through``) and report the
     counts and rates on ``/diagnostics``. Rates use 10 buckets per window, so memory does not
     grow with the event rate; events are taken as uniform within a bucket, so a rate is good to
-    about one event per window. Thread-safe.
+    about one event per window. When the clock steps back by more than a bucket, the rates start
+    again from the step (the buckets before it would lie in the future); totals are kept.
+    Thread-safe.
 
     :param now_ns: the clock (``ctx.now_ns``), integer nanoseconds.
     :param window_s: the rate window, seconds.
@@ -156,12 +166,22 @@ class Counters:
         self._totals: dict[str, int] = {}
         self._buckets: dict[str, collections.deque[list[int]]] = {}
         self._start_ns = now_ns()
+        self._latest_ns = self._start_ns
+
+    def _follow_clock(self, now: int) -> None:
+        """Start the rates again after a step back of the clock (call with the lock held)."""
+        if now < self._latest_ns - self._bucket_ns:
+            self._buckets.clear()
+            self._start_ns = self._latest_ns = now
+        else:
+            self._latest_ns = max(self._latest_ns, now)
 
     def increment(self, name: str, count: int = 1) -> int:
         """Add ``count`` events to ``name``; returns the new total."""
         now = self._now_ns()
         bucket = now - now % self._bucket_ns
         with self._lock:
+            self._follow_clock(now)
             total = self._totals.get(name, 0) + count
             self._totals[name] = total
             buckets = self._buckets.setdefault(name, collections.deque())
@@ -187,6 +207,7 @@ class Counters:
         """Events per second of ``name`` over the last window (or since creation, if shorter)."""
         now = self._now_ns()
         with self._lock:
+            self._follow_clock(now)
             buckets = self._buckets.get(name)
             if not buckets:
                 return 0.0

@@ -66,11 +66,19 @@ class TopicMonitorNode:
         self._last_ns[topic] = self._ctx.now_ns()
 
     def summary(self) -> dict[str, dict[str, Any]]:
-        """Per resolved topic: ``count``, ``rate_hz`` and ``age_s`` (``None`` if never received)."""
+        """Per resolved topic: ``count``, ``rate_hz`` and ``age_s`` (``None`` if never received).
+
+        A message received after now came before the clock stepped back: its age is counted from
+        now, so a topic silent since then is reported ``stale_after_s`` after the step, not after
+        the step's length.
+        """
         now = self._ctx.now_ns()
+        self._start_ns = min(self._start_ns, now)
         out = {}
         for topic in self.topics:
             last = self._last_ns.get(topic)
+            if last is not None and last > now:
+                last = self._last_ns[topic] = now
             out[topic] = {
                 'count': self._counters.count(topic),
                 'rate_hz': self._counters.rate(topic),
@@ -80,8 +88,9 @@ class TopicMonitorNode:
 
     def report(self) -> None:
         """Refresh every topic's status and publish them (the timer calls this each period)."""
+        summary = self.summary()  # first: it moves the start back to now after a step back of the clock
         since_start = (self._ctx.now_ns() - self._start_ns) / 1e9
-        for topic, entry in self.summary().items():
+        for topic, entry in summary.items():
             values = {'count': entry['count'], 'rate': f"{entry['rate_hz']:.3g} Hz"}
             if entry['age_s'] is None:
                 level, message = 'WARN', 'no message yet'
