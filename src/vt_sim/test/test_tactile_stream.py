@@ -117,6 +117,10 @@ def test_taxel_stamps_stay_on_the_camera_clock_when_the_sim_drops_backlog(tmp_pa
         after = len(images)
         assert ex.spin_until(lambda: len(images) >= after + 20, timeout_s=30.0)
     stamps = np.array(taxels)
-    offsets = [int(np.min(np.abs(stamps - image))) for image in images[after:]]
+    # only images with taxel frames on both sides: the frames after the last images may still be on
+    # their way through the pty when the run stops (CI once saw the last image 17 ms from the frame before it)
+    bracketed = [image for image in images[after:] if image <= stamps.max()]
+    assert len(bracketed) >= 15, f'{len(bracketed)} of {len(images) - after} images have a later taxel frame'
+    offsets = [int(np.min(np.abs(stamps - image))) for image in bracketed]
     # 50 Hz frames: every image has a frame within 10 ms of it, plus the estimator's jitter
     assert max(offsets) < 15_000_000, f'nearest taxel frame per image after the stall, ms: {np.array(offsets) / 1e6}'
