@@ -246,3 +246,15 @@ def test_each_missing_rig_topic_is_warned_of_with_the_recordings_own(tmp_path: P
     assert f"camera 'wrist': {WRIST_IN} is not in the recording (its image topics: {EXT_IN})" in warned
     assert '/joint_states is not in the recording (its JointState topics: /joint_state; set robot.joint_state_topic' in warned
     assert stats.frames == 45 and stats.drawn == 0 and stats.unchanged == 45  # no joints: passed unchanged
+
+
+def test_camera_topics_declared_but_never_written_count_as_missing(tmp_path: Path) -> None:
+    """A recorder that subscribed to cameras that never came up declares their topics with no message."""
+    bag = tmp_path / 'no_frames'
+    with BagWriter(bag) as writer:
+        writer.add_topic(EXT_IN, 'sensor_msgs/msg/Image')
+        writer.add_topic(WRIST_IN, 'sensor_msgs/msg/CompressedImage')
+        for msg in open_bag(SAMPLE, '/joint_states'):
+            writer.write_raw(msg.topic, msg.msgtype, msg.data, msg.log_time_ns)
+    with pytest.raises(ConfigError, match="none of the rig's image topics .* it has no image topic"):
+        replay_job(ReplayJob(bag, {'multi_arrows': tmp_path / 'out'}, RIG))

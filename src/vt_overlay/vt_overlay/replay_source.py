@@ -96,9 +96,10 @@ def check_topics(rig: Rig, topics: Mapping[str, TopicInfo], source: str) -> None
     :param source: the recording, named in the messages.
     :raises ConfigError: no image topic of the rig's cameras is in the recording.
     """
-    images = sorted(t for t, info in topics.items() if info.msgtype in _IMAGE_TYPES)
+    images = sorted(t for t, info in topics.items() if info.msgtype in _IMAGE_TYPES and info.count)
     has = f'its image topics: {", ".join(images)}' if images else 'it has no image topic'
-    missing = [cam for cam in rig.cameras if cam.image_topic not in topics]
+    # a topic declared but never written (a camera that did not come up) is as good as missing
+    missing = [cam for cam in rig.cameras if cam.image_topic not in topics or not topics[cam.image_topic].count]
     if len(missing) == len(rig.cameras):
         wanted = ', '.join(cam.image_topic for cam in rig.cameras)
         raise ConfigError(source, 'cameras', f"none of the rig's image topics ({wanted}) is in the recording; {has} "
@@ -107,7 +108,7 @@ def check_topics(rig: Rig, topics: Mapping[str, TopicInfo], source: str) -> None
         _log.warning('%s: camera %r: %s is not in the recording (%s): it gets no overlay',
                      source, cam.name, cam.image_topic, has)
     joint_topic = rig.robot.joint_state_topic
-    if joint_topic not in topics:
+    if joint_topic not in topics or not topics[joint_topic].count:
         states = sorted(t for t, info in topics.items() if info.msgtype == 'sensor_msgs/msg/JointState')
         found = f'its JointState topics: {", ".join(states)}' if states else 'it has no JointState topic'
         _log.warning('%s: %s is not in the recording (%s; set robot.joint_state_topic in %s): '

@@ -222,7 +222,7 @@ def test_the_time_and_the_steps_are_read_as_one_pair() -> None:
     executor.shutdown()
 
 
-def test_rates_stale_statuses_and_silent_topics_count_from_a_step_back() -> None:
+def test_rates_stale_statuses_and_silent_topics_count_from_a_step_back(caplog) -> None:
     """After the clock steps back an hour, everything received before lies in the future: rates
     start again, a status not updated again goes STALE and a topic that fell silent is reported
     silent after their usual limits, not an hour later."""
@@ -236,7 +236,8 @@ def test_rates_stale_statuses_and_silent_topics_count_from_a_step_back() -> None
     # both publish every 50 ms, as they would (1 s by default): each look after the step counts from it
     diagnostics = DiagnosticsPublisher(ctx, 'pads', period_s=0.05, stale_after_s=0.2)
     monitor = executor.spawn(TopicMonitorNode, 'monitor', parameters={
-        'topics': ['/vt/taxels'], 'types': ['std_msgs/msg/String'], 'period_s': 0.05, 'stale_after_s': 0.2})
+        'topics': ['/vt/taxels', '/never'], 'types': ['std_msgs/msg/String'] * 2, 'period_s': 0.05,
+        'stale_after_s': 0.2})
     publisher = ctx.create_publisher('std_msgs/msg/String', '/vt/taxels', SENSOR_DATA)
     for _ in range(5):
         counters.increment('frames')
@@ -244,8 +245,11 @@ def test_rates_stale_statuses_and_silent_topics_count_from_a_step_back() -> None
         executor.spin_for(0.02)
     diagnostics.update('link', 'OK', 'streaming')
     assert counters.rate('frames') > 0 and monitor.summary()['/vt/taxels']['count'] == 5
+    assert not any('/never has not published' in m for m in caplog.messages)  # 0.1 s in: not yet
     clock.offset_ns -= HOUR_NS  # the pads fall silent as the clock steps back
-    executor.spin_for(0.5)
+    with caplog.at_level('WARNING', logger='vt.monitor'):
+        executor.spin_for(0.5)
+    assert any('/never has not published' in m for m in caplog.messages)  # counted from the step, not in an hour
     assert counters.rate('frames') == 0.0 and counters.count('frames') == 5
     level, message, _ = diagnostics.statuses()['link']
     assert level == 3 and message.startswith('no update for')  # STALE

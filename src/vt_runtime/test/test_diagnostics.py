@@ -105,3 +105,20 @@ def test_counter_rates_follow_the_node_clock() -> None:
     idle.increment('x')
     quiet.spin_for(5.0)
     assert idle.rate('x') == 0.0 and idle.count('x') == 1 and idle.rate('never') == 0.0
+
+
+def test_a_rate_right_after_creation_or_a_step_back_spans_at_least_a_bucket() -> None:
+    """One event a millisecond in is not a rate of a thousand per second; nor is one after a step back."""
+    now = [START]
+    counters = Counters(lambda: now[0], window_s=1.0)  # buckets of 0.1 s
+    now[0] += 1_000_000
+    counters.increment('frames')
+    assert counters.rate('frames') == pytest.approx(10.0)  # one event over one bucket
+    for _ in range(20):  # 2 s at 10 Hz: the window is full
+        now[0] += 100_000_000
+        counters.increment('frames')
+    assert counters.rate('frames') == pytest.approx(10.0, rel=0.15)
+    now[0] -= 3600 * 10**9  # the clock steps back an hour
+    now[0] += 1_000_000
+    counters.increment('frames')
+    assert counters.rate('frames') == pytest.approx(10.0) and counters.count('frames') == 22

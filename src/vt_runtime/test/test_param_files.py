@@ -122,6 +122,10 @@ def test_errors_name_file_line_and_key(text: str, where: str, problem: str) -> N
 def test_missing_file_is_a_config_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match='missing.yaml: cannot read parameters file'):
         load_params_file(tmp_path / 'missing.yaml', '/n')
+    binary = tmp_path / 'params.yaml'
+    binary.write_bytes(b'\x89PNG\r\n\x1a\n\xff\xfe')  # a wrong file named as the params file
+    with pytest.raises(ConfigError, match=r'params\.yaml: cannot read parameters file: not UTF-8 text'):
+        load_params_file(binary, '/n')
 
 
 def test_empty_file_and_empty_parameter_block() -> None:

@@ -178,9 +178,9 @@ class Counters:
 
     def increment(self, name: str, count: int = 1) -> int:
         """Add ``count`` events to ``name``; returns the new total."""
-        now = self._now_ns()
-        bucket = now - now % self._bucket_ns
-        with self._lock:
+        with self._lock:  # the clock read under the lock: a thread preempted after reading it would look like a step back
+            now = self._now_ns()
+            bucket = now - now % self._bucket_ns
             self._follow_clock(now)
             total = self._totals.get(name, 0) + count
             self._totals[name] = total
@@ -205,8 +205,8 @@ class Counters:
 
     def rate(self, name: str) -> float:
         """Events per second of ``name`` over the last window (or since creation, if shorter)."""
-        now = self._now_ns()
         with self._lock:
+            now = self._now_ns()
             self._follow_clock(now)
             buckets = self._buckets.get(name)
             if not buckets:
@@ -218,9 +218,8 @@ class Counters:
                 # the oldest bucket may straddle the window's start: count its overlapping share
                 overlap = min(1.0, (start + self._bucket_ns - window_start) / self._bucket_ns)
                 events += n * overlap
-        span = min(self._window_ns, now - self._start_ns)
-        if span <= 0:
-            return 0.0
+            # at least a bucket: an event just after creation (or a step back) is not a rate of thousands
+            span = min(self._window_ns, max(now - self._start_ns, self._bucket_ns))
         return events / (span / 1e9)
 
     def names(self) -> list[str]:

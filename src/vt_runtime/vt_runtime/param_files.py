@@ -65,6 +65,8 @@ def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
         text = path.read_text(encoding='utf-8')
     except OSError as exc:
         raise ConfigError(str(path), '', f'cannot read parameters file: {exc.strerror or exc}') from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(path), '', f'cannot read parameters file: not UTF-8 text ({exc})') from None
     return parse_params_text(text, str(path))
 
 
