@@ -258,3 +258,19 @@ def test_camera_topics_declared_but_never_written_count_as_missing(tmp_path: Pat
             writer.write_raw(msg.topic, msg.msgtype, msg.data, msg.log_time_ns)
     with pytest.raises(ConfigError, match="none of the rig's image topics .* it has no image topic"):
         replay_job(ReplayJob(bag, {'multi_arrows': tmp_path / 'out'}, RIG))
+
+
+@pytest.mark.parametrize('processes', [1, 2])
+def test_a_failing_input_does_not_stop_the_batch(tmp_path: Path, processes: int, caplog) -> None:
+    """The foreign recording fails (none of the rig's cameras), is logged, and the sample after it is still replayed."""
+    from vt_msgs_py.testing import shared_data
+
+    foreign = shared_data('mcap/rerun_rosbag2_humble_sensor_msgs')
+    folders = output_folders([foreign, SAMPLE], ['avg_arrow'], tmp_path / 'out')
+    jobs = [ReplayJob(p, folders[p], RIG) for p in (foreign, SAMPLE)]
+    with caplog.at_level('ERROR', logger='vt_overlay.replay_runner'), \
+            pytest.raises(ConfigError, match="none of the rig's image topics"):
+        run_replay(jobs, processes=processes, show_progress=False)
+    assert any("none of the rig's image topics" in m for m in caplog.messages)
+    assert len(read_all(folders[SAMPLE]['avg_arrow'])[EXT_OUT]) == 45
+    assert not folders[foreign]['avg_arrow'].exists()

@@ -11,12 +11,13 @@ import logging
 import multiprocessing
 import queue
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from tqdm import tqdm
 
 from vt_msgs_py.bag import bag_info
+from vt_msgs_py.errors import VtError
 from vt_overlay.replay import ReplayJob, ReplayStats, replay_job
 
 _progress_queue: Any = None
@@ -65,29 +66,60 @@ def _run_in_worker(job: ReplayJob) -> ReplayStats:
 def run_replay(jobs: Sequence[ReplayJob], processes: int = 1, show_progress: bool = True) -> list[ReplayStats]:
     """Run every job; ``processes`` > 1 spreads inputs over that many worker processes.
 
+    An input that fails (a bad recording, one the rig does not fit) does not stop the batch:
+    with several inputs each failure is logged as it happens, the others finish, and the first
+    failure is raised at the end.
+
     :return: the stats in job order.
     :raises VtError: the first job that failed (the others still finish).
     """
     steady_allocator()
     total = sum(bag_info(job.input).message_count for job in jobs)
     bar = tqdm(total=total, unit='msg', desc='replay', disable=not show_progress, leave=False)
+    failures: list[VtError] = []
+
+    def failed(exc: VtError) -> None:
+        if len(jobs) > 1:  # a single input's failure is the caller's to report
+            _log.error('%s', exc)
+        failures.append(exc)
+
     try:
         if processes <= 1 or len(jobs) == 1:
-            return [replay_job(job, bar.update) for job in jobs]
-        context = multiprocessing.get_context('spawn')
-        progress = context.Queue()
-        with context.Pool(min(processes, len(jobs)), initializer=_init_worker, initargs=(progress,)) as pool:
-            pending = pool.map_async(_run_in_worker, list(jobs))
-            while not pending.ready():
+            results: list[ReplayStats] = []
+            for job in jobs:
+                try:
+                    results.append(replay_job(job, bar.update))
+                except VtError as exc:
+                    failed(exc)
+        else:
+            results = _run_in_pool(jobs, processes, bar, failed)
+    finally:
+        bar.close()
+    if failures:
+        raise failures[0]
+    return results
+
+
+def _run_in_pool(jobs: Sequence[ReplayJob], processes: int, bar: tqdm,
+                 failed: Callable[[VtError], None]) -> list[ReplayStats]:
+    context = multiprocessing.get_context('spawn')
+    progress = context.Queue()
+    with context.Pool(min(processes, len(jobs)), initializer=_init_worker, initargs=(progress,)) as pool:
+        pending = [pool.apply_async(_run_in_worker, (job,)) for job in jobs]
+        results: list[ReplayStats] = []
+        for result in pending:
+            while not result.ready():
                 try:
                     bar.update(progress.get(timeout=0.1))
                 except queue.Empty:
                     continue
-            while True:
-                try:
-                    bar.update(progress.get_nowait())
-                except queue.Empty:
-                    break
-            return pending.get()
-    finally:
-        bar.close()
+            try:
+                results.append(result.get())
+            except VtError as exc:
+                failed(exc)
+        while True:
+            try:
+                bar.update(progress.get_nowait())
+            except queue.Empty:
+                break
+        return results
