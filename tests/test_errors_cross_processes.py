@@ -22,8 +22,8 @@ from vt_msgs_py.errors import ConfigError, VtError
 SRC = Path(__file__).resolve().parents[1] / 'src'
 #: modules that define errors, imported so that every subclass is registered
 MODULES = ['vt_msgs_py.errors', 'vt_runtime.names', 'vt_runtime.cli.graph_run', 'vt_sensor_driver.errors',
-           'vt_overlay.kinematics', 'vt_policy_bridge.errors', 'vt_sim.errors', 'vt_dataset.errors',
-           'vt_pad_mold.errors']
+           'vt_overlay.kinematics', 'vt_overlay.replay_runner', 'vt_policy_bridge.errors', 'vt_sim.errors',
+           'vt_dataset.errors', 'vt_pad_mold.errors']
 SAMPLES = {str: 'x.yaml', int: 3, float: 1.5, bool: True}
 
 
@@ -35,7 +35,9 @@ def all_errors() -> list[type[VtError]]:
         cls = todo.pop()
         found.append(cls)
         todo.extend(cls.__subclasses__())
-    return sorted(set(found), key=lambda c: f'{c.__module__}.{c.__qualname__}')
+    # only the listed modules' classes: the same list whatever else this process imported first
+    # (pytest-xdist workers must collect the same tests)
+    return sorted({c for c in found if c.__module__ in MODULES}, key=lambda c: f'{c.__module__}.{c.__qualname__}')
 
 
 def build(cls: type[VtError]) -> VtError:
@@ -71,3 +73,17 @@ def test_the_walk_sees_the_errors_that_take_their_parts() -> None:
     names = {c.__qualname__ for c in all_errors()}
     assert {'ConfigError', 'JointStateError', 'StaleObservationError', 'TransportError', 'TableError'} <= names
     assert pickle.loads(pickle.dumps(ConfigError('rig.yaml', 'cameras', 'none'))).field == 'cameras'
+
+
+def test_every_module_that_subclasses_vterror_is_walked() -> None:
+    """A new module defining errors must join MODULES, or its errors go unchecked."""
+    import re
+
+    defining = set()
+    for path in SRC.glob('*/*/**/*.py'):
+        if '/test/' in path.as_posix():
+            continue
+        if re.search(r'^class \w+\((VtError|ConfigError|BagError|ConversionError)\)', path.read_text(), re.M):
+            package_root = path.relative_to(SRC).parts[1:]
+            defining.add('.'.join(package_root).removesuffix('.py'))
+    assert defining <= set(MODULES), sorted(defining - set(MODULES))

@@ -17,7 +17,7 @@ from vt_msgs_py.errors import ConfigError
 from vt_msgs_py.scale_file import load_scale
 from vt_overlay.normalize import Normalizer
 from vt_overlay.replay import ReplayJob, output_folders, replay_job
-from vt_overlay.replay_runner import run_replay
+from vt_overlay.replay_runner import ReplayBatchError, run_replay
 
 EXT_IN, EXT_OUT = '/camera/external/color/image_raw', '/camera/external/color/image_overlay'
 WRIST_IN, WRIST_OUT = '/camera/wrist/color/image_raw/compressed', '/camera/wrist/color/image_overlay/compressed'
@@ -269,8 +269,10 @@ def test_a_failing_input_does_not_stop_the_batch(tmp_path: Path, processes: int,
     folders = output_folders([foreign, SAMPLE], ['avg_arrow'], tmp_path / 'out')
     jobs = [ReplayJob(p, folders[p], RIG) for p in (foreign, SAMPLE)]
     with caplog.at_level('ERROR', logger='vt_overlay.replay_runner'), \
-            pytest.raises(ConfigError, match="none of the rig's image topics"):
+            pytest.raises(ReplayBatchError, match="1 of 2 inputs failed; the first: .*none of the rig's image topics") as info:
         run_replay(jobs, processes=processes, show_progress=False)
     assert any("none of the rig's image topics" in m for m in caplog.messages)
+    assert [type(e) for e in info.value.failures] == [ConfigError]
+    assert [s.input for s in info.value.stats] == [str(SAMPLE)] and info.value.stats[0].drawn == 90
     assert len(read_all(folders[SAMPLE]['avg_arrow'])[EXT_OUT]) == 45
     assert not folders[foreign]['avg_arrow'].exists()

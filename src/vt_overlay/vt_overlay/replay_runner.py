@@ -63,15 +63,27 @@ def _run_in_worker(job: ReplayJob) -> ReplayStats:
     return replay_job(job, _report)
 
 
+class ReplayBatchError(VtError):
+    """Some inputs of a batch failed (each one was logged); the others finished.
+
+    :ivar failures: the errors, in job order.
+    :ivar stats: the stats of the inputs that finished, in job order.
+    """
+
+    def __init__(self, failures: list[VtError], stats: list[ReplayStats], total: int) -> None:
+        self.failures, self.stats = failures, stats
+        super().__init__(f'{len(failures)} of {total} inputs failed; the first: {failures[0]}')
+
+
 def run_replay(jobs: Sequence[ReplayJob], processes: int = 1, show_progress: bool = True) -> list[ReplayStats]:
     """Run every job; ``processes`` > 1 spreads inputs over that many worker processes.
 
     An input that fails (a bad recording, one the rig does not fit) does not stop the batch:
-    with several inputs each failure is logged as it happens, the others finish, and the first
-    failure is raised at the end.
+    each failure is logged as it happens and the other inputs finish.
 
     :return: the stats in job order.
-    :raises VtError: the first job that failed (the others still finish).
+    :raises VtError: the error of a single job.
+    :raises ReplayBatchError: some jobs of several failed (it holds the others' stats).
     """
     steady_allocator()
     total = sum(bag_info(job.input).message_count for job in jobs)
@@ -96,7 +108,9 @@ def run_replay(jobs: Sequence[ReplayJob], processes: int = 1, show_progress: boo
     finally:
         bar.close()
     if failures:
-        raise failures[0]
+        if len(jobs) == 1:
+            raise failures[0]
+        raise ReplayBatchError(failures, results, len(jobs))
     return results
 
 

@@ -23,8 +23,8 @@ from pathlib import Path
 
 from vt_msgs_py.errors import ConfigError
 from vt_overlay.contact_sheet import contact_sheet, write_png
-from vt_overlay.replay import ReplayJob, output_folders
-from vt_overlay.replay_runner import run_replay
+from vt_overlay.replay import ReplayJob, ReplayStats, output_folders
+from vt_overlay.replay_runner import ReplayBatchError, run_replay
 from vt_overlay.rig import VARIANTS
 
 SUMMARY = 'render overlays into copies of recordings (every variant, every camera)'
@@ -74,6 +74,15 @@ def config_from(args: argparse.Namespace) -> ReplayConfig:
                         args.preview, args.jobs)
 
 
+def _summarize(stats: list[ReplayStats]) -> None:
+    for s in stats:
+        reasons = '; '.join(f'{r} x{n}' for r, n in s.reasons.most_common(3))
+        sys.stdout.write(
+            f'{s.input}: {s.messages} messages, {s.frames} frames rendered: {s.drawn} drawn, {s.markers_only} markers only,'
+            f' {s.unchanged} unchanged, {s.failures} failures' + (f' ({reasons})' if reasons else '') + '\n'
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     cfg = config_from(args)
     folders = output_folders(cfg.inputs, cfg.variants, cfg.output)
@@ -81,13 +90,12 @@ def run(args: argparse.Namespace) -> int:
         ReplayJob(path, folders[path], cfg.rig, cfg.scale, cfg.baseline_samples, cfg.preview_frames if k == 0 and cfg.preview else 0)
         for k, path in enumerate(cfg.inputs)
     ]
-    stats = run_replay(jobs, cfg.jobs, show_progress=not args.no_progress)
-    for s in stats:
-        reasons = '; '.join(f'{r} x{n}' for r, n in s.reasons.most_common(3))
-        sys.stdout.write(
-            f'{s.input}: {s.messages} messages, {s.frames} frames rendered: {s.drawn} drawn, {s.markers_only} markers only,'
-            f' {s.unchanged} unchanged, {s.failures} failures' + (f' ({reasons})' if reasons else '') + '\n'
-        )
+    try:
+        stats = run_replay(jobs, cfg.jobs, show_progress=not args.no_progress)
+    except ReplayBatchError as exc:
+        _summarize(exc.stats)  # what finished, then the error (exit status 1)
+        raise
+    _summarize(stats)
     if cfg.preview is not None:
         write_png(cfg.preview, contact_sheet(stats[0].previews, stats[0].start_ns))
         sys.stdout.write(f'preview: {cfg.preview}\n')
