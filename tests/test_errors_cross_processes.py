@@ -86,4 +86,5 @@ def test_every_module_that_subclasses_vterror_is_walked() -> None:
         if re.search(r'^class \w+\((VtError|ConfigError|BagError|ConversionError)\)', path.read_text(), re.M):
             package_root = path.relative_to(SRC).parts[1:]
             defining.add('.'.join(package_root).removesuffix('.py'))
+    assert 'vt_msgs_py.errors' in defining and 'vt_runtime.cli.graph_run' in defining  # the scan finds them
     assert defining <= set(MODULES), sorted(defining - set(MODULES))
