@@ -49,6 +49,32 @@ def test_no_io_in_the_constructor_and_absent_device() -> None:
         transport.read()
 
 
+def _unopenable(tmp_path) -> str:
+    """A path whose open fails with a real EACCES: a mode-000 file, or for root (whom file modes do
+    not stop) a sysfs attribute that refuses writers."""
+    if os.geteuid() != 0:
+        path = tmp_path / 'ttyUSB0'
+        path.touch()
+        path.chmod(0)
+        return str(path)
+    return '/sys/kernel/notes'
+
+
+def test_a_port_the_user_may_not_open_says_how_to_get_access(tmp_path) -> None:
+    """The first thing a lab meets on Ubuntu: /dev/ttyUSB0 is root:dialout 0660."""
+    port = _unopenable(tmp_path)
+    with pytest.raises(PermissionError):  # the precondition: this machine refuses the open
+        os.close(os.open(port, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK))
+    with pytest.raises(TransportError) as info:
+        SerialTransport(port).connect()
+    message = str(info.value)
+    assert message.startswith(f'{port}: cannot open: ') and 'Permission denied' in message
+    assert 'dialout group' in message and 'sudo usermod -aG dialout $USER' in message
+    with pytest.raises(TransportError) as absent:
+        SerialTransport('/dev/does-not-exist-vt').connect()
+    assert 'dialout' not in str(absent.value)  # only where permission is the problem
+
+
 def test_read_returns_what_arrived_and_times_out(pty_pair) -> None:
     master, path = pty_pair
     with SerialTransport(path, read_timeout_s=0.05) as transport:

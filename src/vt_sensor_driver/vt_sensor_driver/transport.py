@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import errno
 import os
 import threading
 import time
@@ -57,6 +58,11 @@ def is_url(port: str) -> bool:
     return '://' in port
 
 
+#: what a lab needs on day one: serial devices belong to the dialout group on Ubuntu
+PERMISSION_HINT = (' (serial devices belong to the dialout group on Ubuntu: `sudo usermod -aG dialout $USER`, '
+                   'then log out and in again)')
+
+
 class SerialTransport:
     """A serial port or any pyserial URL, opened through :func:`serial.serial_for_url`.
 
@@ -87,7 +93,8 @@ class SerialTransport:
                                          do_not_open=True)
             port.open()
         except (serial.SerialException, OSError, ValueError) as error:
-            raise TransportError(self.port, f'cannot open: {error}') from error
+            hint = PERMISSION_HINT if getattr(error, 'errno', None) == errno.EACCES else ''
+            raise TransportError(self.port, f'cannot open: {error}{hint}') from error
         self._serial = port
         # pyserial's socket:// reports in_waiting as 0 or 1 (socket readable or not), not a byte count
         self._readiness_only = self.port.startswith('socket://')
