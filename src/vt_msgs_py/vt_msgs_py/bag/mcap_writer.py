@@ -67,7 +67,7 @@ class ChunkCompressor:
     as many bits), so that the positions of the earlier message are still in it when the
     repeat comes (with the window alone, a 1280x720 overlay found its frame only in patches:
     2.5 MB a pair instead of 1.9). A writer with chunks of zstd's default window or less (the
-    recorder's 1 MiB) compresses exactly as zstd's level does: a larger table costs time
+    recorder's 1 MiB) keeps the level's own window and table: a larger table costs time
     (20-30 % on 3-8 MB chunks) and only repeats pay it back. Compressors are kept per window
     size, since a zstd context is worth reusing.
 
