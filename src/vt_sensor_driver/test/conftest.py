@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -21,7 +22,12 @@ class Harness:
     """A DriverNode plus a probe subscribed to both taxel topics and /diagnostics."""
 
     def __init__(self, parameters: dict[str, Any], make_source: Callable[[], ByteSource] | None = None) -> None:
-        self.executor = Executor(realtime=True)
+        #: the node clock: the system time at the start, then advancing with the steady clock. The
+        #: stamp tests compare stamps with the fake device's monotonic sampling instants, and this
+        #: VM's time sync adjusts the system clock by milliseconds now and then (16 ms once, in the
+        #: middle of a 3 s stamp test); what they measure is the driver, not that.
+        self.wall_minus_mono = time.time_ns() - time.monotonic_ns()
+        self.executor = Executor(realtime=True, system_clock=lambda: time.monotonic_ns() + self.wall_minus_mono)
         params = {**FAST_RECONNECT, **parameters}
         if make_source is None:
             self.node = self.executor.spawn(DriverNode, 'driver_node', parameters=params)

@@ -159,12 +159,10 @@ def test_disconnect_and_reconnect_without_restart(harness, tmp_path: Path) -> No
 
 
 def test_clock_drift_is_taken_out_of_the_stamps(harness, tmp_path: Path) -> None:
-    wall_minus_mono = time.time_ns() - time.monotonic_ns()
     h, device = run(harness, tmp_path, Faults(clock_drift_ppm=600.0), seconds=3.0, rate_hz=200.0)
-    assert time.time_ns() - time.monotonic_ns() - wall_minus_mono < 200_000  # the wall clock did not step
     published_equals(h, device.ledger)
     stamps = np.array([stamp_to_ns(m.header.stamp) for m in h.raw])
-    truth = np.array([r.sample_ns for r in device.ledger]) + wall_minus_mono
+    truth = np.array([r.sample_ns for r in device.ledger]) + h.wall_minus_mono  # on the node clock
     error = (stamps - truth)[int(1.5 * 200):]  # after the estimator settled
     device_drift_ns = 600e-6 * 3e9  # 1.8 ms: what uncorrected device time would be off by
     spread = np.percentile(error, 99.5) - np.percentile(error, 0.5)
@@ -222,11 +220,10 @@ def _spread(values: np.ndarray) -> float:
 def test_stamps_jitter_far_less_than_receive_times(harness, tmp_path: Path) -> None:
     """A USB-like link: every frame leaves the device 0..4 ms after it was sampled. Receive times
     carry that jitter (and the host's); device-time stamps do not."""
-    wall_minus_mono = time.time_ns() - time.monotonic_ns()
     h, device = run(harness, tmp_path, Faults(latency_jitter_s=0.004), seconds=3.0, rate_hz=100.0)
     published_equals(h, device.ledger)
     settled = slice(150, None)  # after the estimator's first 1.5 s
-    truth = np.array([r.sample_ns for r in device.ledger]) + wall_minus_mono
+    truth = np.array([r.sample_ns for r in device.ledger]) + h.wall_minus_mono  # on the node clock
     stamps = np.array([stamp_to_ns(m.header.stamp) for m in h.raw])
     received = np.array(h.receive_ns)  # node clock when the sample reached a subscriber
     injected = np.array([r.write_ns - r.sample_ns for r in device.ledger])
