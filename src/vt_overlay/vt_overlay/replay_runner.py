@@ -79,7 +79,7 @@ def run_replay(jobs: Sequence[ReplayJob], processes: int = 1, show_progress: boo
     """Run every job; ``processes`` > 1 spreads inputs over that many worker processes.
 
     An input that fails (a bad recording, one the rig does not fit) does not stop the batch:
-    each failure is logged as it happens and the other inputs finish.
+    each failure is logged (in job order) and the other inputs finish.
 
     :return: the stats in job order.
     :raises VtError: the error of a single job.
