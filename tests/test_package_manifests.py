@@ -34,7 +34,8 @@ ROSDEP = {
     'launch_ros': 'launch_ros',
 }
 #: top-level module -> PyPI distribution, for what rosdep has no key for
-PIP = {'rosbags': 'rosbags', 'mcap': 'mcap', 'mcap_ros2': 'mcap-ros2-support', 'zstandard': 'zstandard', 'lz4': 'lz4'}
+PIP = {'rosbags': 'rosbags', 'mcap': 'mcap', 'mcap_ros2': 'mcap-ros2-support', 'zstandard': 'zstandard', 'lz4': 'lz4',
+       'isal': 'isal'}
 
 
 def imported_modules(folder: Path) -> set[str]:

@@ -15,7 +15,8 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- From pip, not rosdep (no rosdep keys exist for them): rosbags, mcap and mcap-ros2-support, which
-       bring zstandard and lz4 for the chunk compression; see requirements/robot.txt. -->
+       bring zstandard and lz4 for the chunk compression, and isal for the chunk CRCs; see
+       requirements/robot.txt. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -21,7 +21,6 @@ files back with mcap's reader, rosbags and mcap-ros2-support.
 from __future__ import annotations
 
 import struct
-import zlib
 from collections.abc import Callable
 from typing import IO
 
@@ -42,6 +41,8 @@ from mcap.records import (
     SummaryOffset,
 )
 from mcap.writer import MCAP0_MAGIC
+
+from vt_msgs_py.bag.crc import crc32
 
 #: zstd's default level, as mcap's writer uses: the same ratio, only the window differs
 ZSTD_LEVEL = 3
@@ -209,7 +210,7 @@ class McapWriter:
         body = 8 + 8 + 8 + 4 + 4 + len(name) + 8 + len(compressed)
         stream.write(
             _CHUNK_HEADER.pack(
-                Opcode.CHUNK, body, self._chunk_start, self._chunk_end, len(records), zlib.crc32(records)
+                Opcode.CHUNK, body, self._chunk_start, self._chunk_end, len(records), crc32(records)
             )
             + _U32.pack(len(name))
             + name
@@ -282,7 +283,7 @@ class McapWriter:
             offset.write(summary)
         data = summary.end()
         footer_head = struct.pack('<BQQQ', Opcode.FOOTER, 8 + 8 + 4, summary_start, offset_start)
-        crc = zlib.crc32(footer_head, zlib.crc32(data))
+        crc = crc32(footer_head, crc32(data))
         self._stream.write(data)
         self._write_record(Footer(summary_start=summary_start, summary_offset_start=offset_start, summary_crc=crc))
         self._stream.write(MCAP0_MAGIC)

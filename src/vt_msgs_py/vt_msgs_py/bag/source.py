@@ -18,18 +18,23 @@ records are parsed with mcap's own ``StreamReader``/``breakup_chunk``, and this 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, NamedTuple
 
+import lz4.frame
+import zstandard
+from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, ChunkIndex, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.summary import Summary
 
 from vt_msgs_py.bag.channels import Block, ChannelInfo, Definitions, ordered
+from vt_msgs_py.bag.crc import crc32
 from vt_msgs_py.bag.message import BagMessage
 from vt_msgs_py.bag.records import (
     CORRUPT,
@@ -232,7 +237,7 @@ class McapFile:
                 f'over record_size_limit={self.limit}'
             )
         try:
-            records = breakup_chunk(chunk, validate_crc=True)
+            records = breakup_chunk(dataclasses.replace(chunk, compression='', data=self._checked_records(chunk)))
         except CORRUPT as exc:
             raise BagError(
                 f'{self.name}: byte {offset}: corrupt {chunk.compression or "uncompressed"} chunk: {exc}'
@@ -244,6 +249,29 @@ class McapFile:
             elif isinstance(record, Message):
                 out.append((idx, record))
         return out
+
+    @staticmethod
+    def _checked_records(chunk: Chunk) -> bytes:
+        """A chunk's records, decompressed and checked against its size and CRC (0: not recorded).
+
+        mcap's ``breakup_chunk`` would do the same with zlib's CRC, and read a chunk of an unknown
+        compression as if it were uncompressed.
+
+        :raises McapError: unknown compression, wrong size or CRC; the decompressor's errors.
+        """
+        if chunk.compression == 'zstd':
+            records = zstandard.decompress(chunk.data, chunk.uncompressed_size)
+        elif chunk.compression == 'lz4':
+            records = lz4.frame.decompress(chunk.data)
+        elif chunk.compression == '':
+            records = chunk.data
+        else:
+            raise McapError(f'unknown compression {chunk.compression!r}')
+        if len(records) != chunk.uncompressed_size:
+            raise McapError(f'{len(records)} bytes of records, the chunk says {chunk.uncompressed_size}')
+        if chunk.uncompressed_crc != 0 and crc32(records) != chunk.uncompressed_crc:
+            raise McapError(f'CRC {crc32(records):#010x} of the records, the chunk says {chunk.uncompressed_crc:#010x}')
+        return records
 
     def _scanned_blocks(
         self, stream: IO[bytes], defs: Definitions, metadata: list[Metadata]

@@ -1,0 +1,72 @@
+"""Chunk CRCs: ISA-L's crc32 is zlib's, and the reader refuses records that do not match theirs."""
+
+from __future__ import annotations
+
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from vt_msgs_py.bag import BagWriter, open_bag
+from vt_msgs_py.bag.crc import crc32
+from vt_msgs_py.errors import BagError
+
+T0 = 1_700_000_000_000_000_000
+
+
+@pytest.mark.parametrize('size', [0, 1, 7, 64, 4095, 1 << 20, 921_613])
+def test_crc32_is_zlibs_from_any_start_value(size: int) -> None:
+    data = np.random.default_rng(size).bytes(size)
+    assert crc32(data) == zlib.crc32(data)
+    assert crc32(data, 0xDEADBEEF) == zlib.crc32(data, 0xDEADBEEF)
+    assert crc32(memoryview(bytearray(data))) == zlib.crc32(data)
+
+
+def blob_bag(folder: Path, compression: str) -> Path:
+    """Eight chunks of four 50 kB random payloads each."""
+    rng = np.random.default_rng(5)
+    with BagWriter(folder, compression=compression, chunk_size=200_000) as bag:
+        for i in range(32):
+            bag.write_raw('/blob', 'sensor_msgs/msg/CompressedImage', rng.bytes(50_000), T0 + i * 10_000_000)
+    return folder / f'{folder.name}_0.mcap'
+
+
+def chunk_indexes(path: Path) -> list:
+    with open(path, 'rb') as f:
+        return make_reader(f).get_summary().chunk_indexes
+
+
+def test_flipped_byte_in_uncompressed_records_fails_the_crc_after_the_chunks_before(tmp_path: Path) -> None:
+    path = blob_bag(tmp_path / 'plain', 'none')
+    data = bytearray(path.read_bytes())
+    bad = chunk_indexes(path)[2]
+    middle = bad.chunk_start_offset + bad.chunk_length // 2  # inside a payload: records keep their shape
+    data[middle] ^= 0x01
+    broken = tmp_path / 'broken.mcap'
+    broken.write_bytes(bytes(data))
+    got = []
+    with pytest.raises(BagError, match=rf'broken\.mcap: byte {bad.chunk_start_offset}: corrupt uncompressed chunk: CRC'):
+        for msg in open_bag(broken):
+            got.append(msg)
+    assert [m.log_time_ns for m in got] == [m.log_time_ns for m in open_bag(path)][: len(got)] and len(got) == 8
+
+
+def test_unknown_chunk_compression_is_refused_not_read_as_plain(tmp_path: Path) -> None:
+    path = blob_bag(tmp_path / 'z', 'zstd')
+    data = path.read_bytes()
+    first = chunk_indexes(path)[0].chunk_start_offset
+    at = data.index(b'zstd', first)
+    odd = tmp_path / 'odd.mcap'
+    odd.write_bytes(data[:at] + b'zstx' + data[at + 4 :])
+    with pytest.raises(BagError, match=rf"odd\.mcap: byte {first}: corrupt zstx chunk: unknown compression 'zstx'"):
+        list(open_bag(odd))
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', 'none'])
+def test_written_chunks_pass_the_crc_check(tmp_path: Path, compression: str) -> None:
+    path = blob_bag(tmp_path / compression, compression)
+    with open(path, 'rb') as f:
+        assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) == 32
+    assert len(list(open_bag(path))) == 32
