@@ -15,9 +15,12 @@ from vt_msgs_py.bag import BagWriter, bag_info, open_bag
 from vt_msgs_py.convert import taxels_to_numpy
 from vt_msgs_py.errors import ConfigError
 from vt_msgs_py.scale_file import load_scale
+from vt_overlay.frame_stream import FrameStream
 from vt_overlay.normalize import Normalizer
 from vt_overlay.replay import ReplayJob, output_folders, replay_job
 from vt_overlay.replay_runner import ReplayBatchError, run_replay
+from vt_overlay.replay_source import robot_model, taxel_source
+from vt_overlay.rig import load_rig
 
 EXT_IN, EXT_OUT = '/camera/external/color/image_raw', '/camera/external/color/image_overlay'
 WRIST_IN, WRIST_OUT = '/camera/wrist/color/image_raw/compressed', '/camera/wrist/color/image_overlay/compressed'
@@ -72,6 +75,18 @@ def test_overlay_frames_are_drawn_in_the_input_encoding(replayed) -> None:
         pa = cv2.imdecode(np.asarray(a.data), cv2.IMREAD_COLOR)
         pb = cv2.imdecode(np.asarray(b.data), cv2.IMREAD_COLOR)
         assert pa.shape == pb.shape and np.abs(pa.astype(int) - pb.astype(int)).max() > 60
+
+
+def test_raw_overlays_in_the_bag_are_the_streams_renderings_byte_for_byte(replayed) -> None:
+    """Replay draws a raw frame on the writer's copy of it, in the chunk: what the file holds is
+    exactly what FrameStream.render draws on a fresh copy."""
+    out, _ = replayed
+    rig = load_rig(RIG)
+    stream = FrameStream(rig, robot_model(rig), taxel_source(rig, bag_info(SAMPLE).topics, str(SAMPLE)))
+    expected = [bytes(stream.render(frame, 'multi_arrows', encode=True).data)
+                for _, frame in stream.release(open_bag(SAMPLE)) if frame is not None and frame.cdr is not None]
+    got = [raw for _, _, raw in read_all(out / 'multi_arrows' / 'sample')[EXT_OUT]]
+    assert len(got) == 45 and got == expected  # the sample: 45 frames a camera
 
 
 def test_preview_frames_per_variant_prefer_contact(replayed) -> None:

@@ -234,6 +234,11 @@ class Canvas:
             self.height, self.width = int(image.shape[0]), int(image.shape[1])
             self.style = Style.for_size(self.width, self.height)
 
+    def detach(self) -> None:
+        """Let go of the frame drawn on: it is the caller's buffer (replay's lies in a bag chunk that
+        cannot grow while an array on it lives), and the next frame brings its own."""
+        self._image = None  # type: ignore[assignment]
+
     def color(self, rgb: tuple[int, int, int]) -> tuple[float, ...]:
         """cv2 colour of an RGB tuple in this canvas's encoding (cached)."""
         found = self._colors.get(rgb)

@@ -282,23 +282,27 @@ class FrameStream:
         while pending:
             yield pending.popleft()
 
-    def render(self, frame: PendingFrame, variant: str, into: bytearray | None = None,
-               encode: bool = False) -> RenderedFrame:
+    def render(self, frame: PendingFrame, variant: str, into: bytearray | memoryview | None = None,
+               encode: bool = False, filled: bool = False) -> RenderedFrame:
         """Draw ``variant`` on a copy of ``frame``; never raises for a frame that cannot be drawn.
 
         :param into: a reused buffer of ``len(frame.msg.data)`` bytes for a raw Image (the result's
             pixels and data live in it until it is reused); ``None``: a fresh one.
         :param encode: also produce the overlay message's CDR bytes (``RenderedFrame.data``).
+        :param filled: ``into`` holds the input's bytes already (a bag chunk's copy of the frame,
+            :meth:`~vt_msgs_py.bag.BagWriter.write_raw_in_place`); it holds them again when the
+            drawing fails.
         """
         msg = frame.msg
-        buffer: bytearray | None = None
+        buffer: bytearray | memoryview | None = None
         try:
             if frame.cdr is not None:  # raw Image: patch the pixel payload of a copy of the input bytes
                 if into is None:
                     buffer = bytearray(msg.data)
                 else:
                     buffer = into
-                    buffer[:] = msg.data
+                    if not filled:
+                        buffer[:] = msg.data
                 pixels, encoding = frame.cdr.pixels(buffer), frame.cdr.encoding
             else:
                 decoded = frame.frame()
@@ -314,6 +318,8 @@ class FrameStream:
             return rendered
         except (VtError, cv2.error) as exc:  # the input goes out unchanged
             status = FrameStatus(False, level='ERROR', reason=str(exc))
+            if buffer is not None:  # drawn halfway, perhaps
+                buffer[:] = msg.data
         try:
             pixels, encoding = frame.input_pixels()
         except (VtError, cv2.error):

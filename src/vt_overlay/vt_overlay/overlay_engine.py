@@ -385,5 +385,8 @@ class OverlayEngine:
             canvas = state.canvas = Canvas(image, encoding)
         else:
             canvas.image = image
-        render('position_only' if status.markers_only else variant, canvas, view, self._render_settings)
+        try:
+            render('position_only' if status.markers_only else variant, canvas, view, self._render_settings)
+        finally:
+            canvas.detach()
         return status

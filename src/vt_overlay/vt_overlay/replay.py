@@ -109,7 +109,6 @@ class Replayer:
         self.picker = PreviewPicker(job.preview_frames, count) if job.preview_frames and count else None
         self.stats.start_ns = self.info.start_ns
         self._first_frames = 0
-        self._buffers: dict[int, bytearray] = {}
 
     # --- streaming ------------------------------------------------------------------------------
     def run(self) -> ReplayStats:
@@ -169,15 +168,15 @@ class Replayer:
         slot, box = self._preview_slot(frame) if first and self.picker is not None else (None, None)
         for variant, writer in writers.items():
             self.stats.frames += 1
-            # reused: the writer copies the bytes into its chunk before we draw again
-            into = self._buffer(len(msg.data)) if frame.cdr is not None else None
-            rendered = self.stream.render(frame, variant, into, encode=True)
-            self.stats.failures += int(rendered.failed)
-            self._count(rendered.status)
-            assert rendered.data is not None  # encode=True
-            writer.write_raw(cam.overlay_topic, msg.msgtype, rendered.data, msg.log_time_ns, msg.publish_time_ns)
-            if slot is not None and self.picker is not None and rendered.pixels is not None:
-                self.picker.keep(slot, variant, make_preview(self._rgb(rendered), frame.stamp_ns, box))
+            if frame.cdr is not None:  # a raw Image: drawn on the writer's copy of the frame, in its chunk
+                with writer.write_raw_in_place(cam.overlay_topic, msg.msgtype, msg.data, msg.log_time_ns,
+                                               msg.publish_time_ns) as payload:
+                    self._account(self.stream.render(frame, variant, payload, filled=True), variant, slot, box)
+            else:
+                rendered = self.stream.render(frame, variant, encode=True)
+                self._account(rendered, variant, slot, box)
+                assert rendered.data is not None  # encode=True
+                writer.write_raw(cam.overlay_topic, msg.msgtype, rendered.data, msg.log_time_ns, msg.publish_time_ns)
         if first:
             self._first_frames += 1
             tac = self.stream.tac_view(frame)
@@ -186,12 +185,14 @@ class Replayer:
                 for writer in writers.values():
                     writer.write_raw(TAC_VIEW_TOPIC, 'sensor_msgs/msg/Image', data, msg.log_time_ns, msg.publish_time_ns)
 
-    def _buffer(self, size: int) -> bytearray:
-        """A reused bytearray of ``size`` bytes (a fresh 1 MB allocation per frame costs page faults)."""
-        buffer = self._buffers.get(size)
-        if buffer is None:
-            buffer = self._buffers[size] = bytearray(size)
-        return buffer
+    def _account(self, rendered: RenderedFrame, variant: str, slot: int | None,
+                 box: tuple[int, int, int, int] | None) -> None:
+        """Count a rendered frame, and keep its contact-sheet sample when it is one (a copy: its
+        pixels may live in a bag chunk)."""
+        self.stats.failures += int(rendered.failed)
+        self._count(rendered.status)
+        if slot is not None and self.picker is not None and rendered.pixels is not None:
+            self.picker.keep(slot, variant, make_preview(self._rgb(rendered), rendered.frame.stamp_ns, box))
 
     def _count(self, status: FrameStatus) -> None:
         if status.drawn:

@@ -167,8 +167,11 @@ class McapWriter:
 
     def add_message(
         self, channel_id: int, log_time: int, data: bytes | bytearray, publish_time: int, sequence: int = 0
-    ) -> None:
-        """Append a message record to the open chunk (``data`` is copied in at once)."""
+    ) -> int:
+        """Append a message record to the open chunk (``data`` is copied in at once).
+
+        :returns: the offset of the copy of ``data`` in the open chunk (see :meth:`chunk_view`).
+        """
         chunk = self._chunk
         index = self._index.get(channel_id)
         if index is None:
@@ -177,6 +180,7 @@ class McapWriter:
         chunk += _MESSAGE_HEADER.pack(
             Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel_id, sequence, log_time, publish_time
         )
+        offset = len(chunk)
         chunk += data
         if self._chunk_messages == 0:
             self._chunk_start = self._chunk_end = log_time
@@ -186,6 +190,15 @@ class McapWriter:
         self._chunk_messages += 1
         self._messages += 1
         self._counts[channel_id] = self._counts.get(channel_id, 0) + 1
+        return offset
+
+    def chunk_view(self, offset: int, size: int) -> memoryview:
+        """A writable view of ``size`` bytes of the open chunk from ``offset`` (as :meth:`add_message` returned).
+
+        Edits through it are what the chunk compresses. While it (or an array on it) lives the
+        chunk cannot grow: a further :meth:`add_message` raises ``BufferError``.
+        """
+        return memoryview(self._chunk)[offset : offset + size]
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """A metadata record, written outside chunks (the open chunk stays open)."""

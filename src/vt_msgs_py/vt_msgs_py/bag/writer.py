@@ -19,11 +19,12 @@ lose what the OS had not written yet.)
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import numbers
 import os
 import struct
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from types import TracebackType
@@ -252,6 +253,46 @@ class BagWriter:
         :param log_time_ns: receive time, int nanoseconds.
         :param publish_time_ns: publish time, int nanoseconds; default ``log_time_ns``.
         """
+        self._append(topic, msgtype, data, log_time_ns, publish_time_ns)
+        self._close_full_chunk()
+
+    @contextlib.contextmanager
+    def write_raw_in_place(
+        self,
+        topic: str,
+        msgtype: str,
+        data: bytes | bytearray | memoryview,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
+    ) -> Iterator[memoryview]:
+        """Write ``data`` as :meth:`write_raw` does, and yield its copy in the open chunk for editing.
+
+        What the caller changes in the view before the block ends is what the file holds. Replay
+        draws overlays this way: an overlay is its frame's bytes with some pixels changed, and
+        drawing on the chunk's copy of the frame saves copying every frame once more (0.1 ms a
+        640x480 frame). Inside the block nothing else may be written to this bag, and after it
+        nothing may keep an array on the view: the chunk cannot grow while one lives (the next
+        write raises ``BufferError``), and an edit after the block may come after the chunk was
+        compressed.
+        """
+        offset = self._append(topic, msgtype, data, log_time_ns, publish_time_ns)
+        assert self._mcap is not None
+        view = self._mcap.chunk_view(offset, len(data))
+        try:
+            yield view
+        finally:
+            view.release()
+        self._close_full_chunk()
+
+    def _append(
+        self,
+        topic: str,
+        msgtype: str,
+        data: bytes | bytearray | memoryview,
+        log_time_ns: int,
+        publish_time_ns: int | None,
+    ) -> int:
+        """Add one message to the open chunk (closing it first when it spans too long); its payload's offset there."""
         self._check_open()
         log_time = checked_stamp('log_time_ns', log_time_ns)
         publish_time = log_time if publish_time_ns is None else checked_stamp('publish_time_ns', publish_time_ns)
@@ -271,12 +312,15 @@ class BagWriter:
         # the MCAP writer copies the data into the open chunk at once (it always chunks), so a
         # bytearray the caller reuses needs no copy of its own; a memoryview may not count bytes
         payload = data if isinstance(data, (bytes, bytearray)) else bytes(data)
-        self._mcap.add_message(entry.channel_id, log_time, payload, publish_time, entry.count)
+        offset = self._mcap.add_message(entry.channel_id, log_time, payload, publish_time, entry.count)
         self._chunk_min = log_time if self._chunk_min is None else min(self._chunk_min, log_time)
         self._chunk_max = max(self._chunk_max, log_time)
         self._first = log_time if self._first is None else min(self._first, log_time)
         self._last = max(self._last, log_time)
         self._chunk_bytes += len(data) + _MESSAGE_OVERHEAD
+        return offset
+
+    def _close_full_chunk(self) -> None:
         if self._chunk_bytes >= self._chunk_size:
             self.flush()
 
