@@ -71,3 +71,19 @@ def test_big_endian_payloads_fall_back_to_the_deserializer() -> None:
     assert joint_positions(big) is None
     got = recorded_joints(BagMessage('/joint_states', 'sensor_msgs/msg/JointState', 0, 0, bytes(big)))
     assert got.names == ['j'] and got.positions.tolist() == [0.5] and got.stamp_ns == 9
+
+
+@pytest.mark.parametrize('other', ['left_pad', 'left_pax', 'l', 'left_pad_2'])
+def test_a_pad_whose_taxels_name_different_frames_is_refused_as_decoded_ones_are(other: str) -> None:
+    """The reader takes a pad's taxels as one strided run only when they all name the pad's frame
+    (same length, same bytes); otherwise the message goes through taxels_to_numpy's own check."""
+    msg = numpy_to_taxels(np.zeros((2, 4, 3)), ['left', 'right'], True, 5)
+    msg.taxels[2].header.frame_id = other
+    data = serialize(msg)
+    if other == 'left_pad':
+        assert taxel_frame(data) == taxels_to_numpy(deserialize(data, 'vt_msgs/msg/TaxelArray'))
+        return
+    with pytest.raises(ConversionError, match=r"TaxelArray.taxels\[0:4\].header.frame_id: pad 'left' mixes frames"):
+        taxels_to_numpy(deserialize(data, 'vt_msgs/msg/TaxelArray'))
+    with pytest.raises(ConversionError, match=r"TaxelArray.taxels\[0:4\].header.frame_id: pad 'left' mixes frames"):
+        taxel_frame(data)

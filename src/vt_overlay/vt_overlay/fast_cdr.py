@@ -20,7 +20,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from vt_msgs_py.convert import TaxelFrame, stamp_to_ns, taxels_to_numpy
+from vt_msgs_py.convert import TaxelFrame, checked_taxel_frame, stamp_to_ns, taxels_to_numpy
 from vt_msgs_py.errors import ConversionError
 
 _U32 = struct.Struct('<I')
@@ -184,9 +184,62 @@ def taxel_frame(data: bytes | bytearray | memoryview) -> TaxelFrame | None:
     count = r.u32()
     if count > len(data):
         raise r.fail(f'bad sequence length {count}')
+    if n and count == len(pads) * n:
+        runs = _pad_runs(data, r.off, len(pads), n)
+        if runs is not None:
+            readings, frame_ids = runs
+            return checked_taxel_frame(stamp, tuple(pads), readings, normalized, frame_ids)
+    return _taxels_one_by_one(data, r.off, count, stamp, frame_id, pads, n, normalized)
+
+
+def _pad_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: int) -> tuple[np.ndarray, tuple[str, ...]] | None:
+    """(pads, n, 3) forces and the pads' frames of a well-formed taxel sequence, read as arrays.
+
+    Every WrenchStamped of a pad carries the pad's frame, so from a pad's second taxel on they
+    are equally long and (ending on an 8-byte boundary) equally aligned: one strided view holds
+    the pad's frame-id lengths, one its names, one its forces. ``None`` when anything is not so
+    (frames that differ within a pad, a sequence that runs past the end, bytes after it): the
+    taxel-by-taxel reader then names the problem.
+    """
+    size = len(data)
+    readings = np.empty((pads, n, 3))
+    frame_ids = []
+    for p in range(pads):
+        if off + 12 > size:
+            return None
+        length = _U32.unpack_from(data, off + 8)[0]
+        if length == 0 or length > MAX_STRING or off + 12 + length > size:
+            return None
+        key = bytes(data[off + 12 : off + 11 + length])
+        force = 4 + ((off + 12 + length - 4 + 7) & ~7)
+        if force + 48 > size:
+            return None
+        readings[p, 0] = _THREE_DOUBLES.unpack_from(data, force)
+        off = force + 48  # on an 8-byte boundary: every later taxel of the pad has the same layout
+        stride = ((12 + length + 7) & ~7) + 48
+        rest = n - 1
+        if rest:
+            if off + rest * stride > size:
+                return None
+            lengths = np.ndarray((rest,), '<u4', data, off + 8, (stride,))
+            names = np.ndarray((rest, length - 1), np.uint8, data, off + 12, (stride, 1))
+            if not (lengths == length).all() or not (names == np.frombuffer(key, np.uint8)).all():
+                return None
+            readings[p, 1:] = np.ndarray((rest, 3), '<f8', data, off + stride - 48, (stride, 8))
+            off += rest * stride
+        try:
+            frame_ids.append(key.decode())
+        except UnicodeDecodeError:
+            return None
+    return (readings, tuple(frame_ids)) if off == size else None
+
+
+def _taxels_one_by_one(data: bytes | bytearray | memoryview, off: int, count: int, stamp: int, frame_id: str,
+                       pads: list[str], n: int, normalized: bool) -> TaxelFrame:
+    """The taxel sequence WrenchStamped by WrenchStamped, into :func:`taxels_to_numpy` (which names what is wrong)."""
     taxels = []
     headers: dict[bytes, _Header] = {}
-    off, size = r.off, len(data)
+    size = len(data)
     end = off
     try:
         for _ in range(count):  # WrenchStamped: stamp (skipped: the message's is used), frame_id, 6 doubles

@@ -23,7 +23,13 @@ from vt_msgs_py.convert.compressed import (
 from vt_msgs_py.convert.image import IMAGE_ENCODINGS, image_encoding_info, image_to_numpy, numpy_to_image
 from vt_msgs_py.convert.joint_state import dict_to_joint_state, joint_state_to_dict
 from vt_msgs_py.convert.stamps import make_header, ns_to_stamp, stamp_to_ns
-from vt_msgs_py.convert.taxels import NORMALIZED_TOLERANCE, TaxelFrame, numpy_to_taxels, taxels_to_numpy
+from vt_msgs_py.convert.taxels import (
+    NORMALIZED_TOLERANCE,
+    TaxelFrame,
+    checked_taxel_frame,
+    numpy_to_taxels,
+    taxels_to_numpy,
+)
 
 __all__ = [
     'DISTORTION_MODELS',
@@ -32,6 +38,7 @@ __all__ = [
     'CameraIntrinsics',
     'CompressedFormat',
     'TaxelFrame',
+    'checked_taxel_frame',
     'camera_info_to_intrinsics',
     'compressed_to_numpy',
     'dict_to_joint_state',

@@ -88,7 +88,6 @@ def taxels_to_numpy(msg: Any) -> TaxelFrame:
             f'TaxelArray.taxels: {len(taxels)} entries, expected len(pads) x taxels_per_pad'
             f' = {len(pads)} x {n} = {len(pads) * n} (pads {list(pads)})'
         )
-    _check_pads(pads, 'TaxelArray.pads')
     values: list[tuple[float, float, float]] = []
     frames: list[str] = []
     for taxel in taxels:
@@ -107,10 +106,25 @@ def taxels_to_numpy(msg: Any) -> TaxelFrame:
                 f'TaxelArray.taxels[{p * n}:{(p + 1) * n}].header.frame_id: pad {pad!r} mixes frames {sorted(set(own))}'
             )
         frame_ids.append(own[0])
-    normalized = bool(msg.normalized)
+    return checked_taxel_frame(stamp_to_ns(msg.header.stamp), pads, readings, bool(msg.normalized), tuple(frame_ids))
+
+
+def checked_taxel_frame(
+    stamp_ns: int, pads: tuple[str, ...], readings: np.ndarray, normalized: bool, frame_ids: tuple[str, ...]
+) -> TaxelFrame:
+    """A TaxelFrame of a message's values, after the checks every reader of TaxelArrays applies.
+
+    :func:`taxels_to_numpy` and readers straight from CDR bytes (replay's) build their frames
+    here, so that no path lets through what another refuses.
+
+    :param readings: (len(pads), N, 3) float64, owned by the frame from now on (made read-only).
+    :raises ConversionError: pad names repeat or are empty, a reading is non-finite, or a
+        normalized reading is outside [-1, 1] (+ :data:`NORMALIZED_TOLERANCE`).
+    """
+    _check_pads(pads, 'TaxelArray.pads')
     _check_readings(readings, pads, normalized, 'TaxelArray.taxels')
     readings.flags.writeable = False
-    return TaxelFrame(stamp_to_ns(msg.header.stamp), pads, readings, normalized, tuple(frame_ids))
+    return TaxelFrame(stamp_ns, pads, readings, normalized, frame_ids)
 
 
 def numpy_to_taxels(
