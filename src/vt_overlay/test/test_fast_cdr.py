@@ -87,3 +87,37 @@ def test_a_pad_whose_taxels_name_different_frames_is_refused_as_decoded_ones_are
         taxels_to_numpy(deserialize(data, 'vt_msgs/msg/TaxelArray'))
     with pytest.raises(ConversionError, match=r"TaxelArray.taxels\[0:4\].header.frame_id: pad 'left' mixes frames"):
         taxel_frame(data)
+
+
+def test_messages_of_one_size_laid_out_differently_each_read_their_own_values() -> None:
+    """Layouts are kept by where the taxels start and the message size: a message of the same
+    size whose pads name frames of other lengths must not be read through the other's layout."""
+    rng = np.random.default_rng(4)
+    first = numpy_to_taxels(rng.uniform(-1, 1, (2, 3, 3)), ['left', 'right'], True, 5, frame_ids=['abcdefghij', 'a'])
+    second = numpy_to_taxels(rng.uniform(-1, 1, (2, 3, 3)), ['left', 'right'], True, 6, frame_ids=['a', 'abcdefghij'])
+    a, b = serialize(first), serialize(second)
+    assert len(a) == len(b)  # and the same pads: the taxels start at the same byte
+    for _ in range(2):
+        assert taxel_frame(a) == taxels_to_numpy(first) and taxel_frame(b) == taxels_to_numpy(second)
+
+
+def test_joint_states_of_a_known_layout_read_their_own_positions_and_stamp() -> None:
+    """After the first message of a publisher, its names are taken from the layout kept for the
+    bytes up to the last name: the positions and stamp must still be each message's own, and a
+    message whose names or frame differ must not be read through that layout."""
+    arm = [f'joint{i}' for i in range(1, 8)]
+    rng = np.random.default_rng(8)
+    for k in range(3):
+        values = rng.uniform(-3, 3, 7)
+        got = joint_positions(serialize(dict_to_joint_state(dict(zip(arm, values.tolist(), strict=True)), 100 + k)))
+        assert got.names == arm and got.stamp_ns == 100 + k and np.array_equal(got.positions, values)
+    renamed = joint_positions(serialize(dict_to_joint_state(dict(zip(arm[::-1], range(7), strict=True)), 7)))
+    assert renamed.names == arm[::-1] and renamed.positions.tolist() == list(range(7))
+    other_frame = dict_to_joint_state(dict(zip(arm, range(7), strict=True)), 7)
+    other_frame.header.frame_id = 'base'
+    got = joint_positions(serialize(other_frame))
+    assert got.names == arm and got.positions.tolist() == list(range(7))
+    got.names.append('mine')  # the caller's list, not the layout's
+    assert joint_positions(serialize(other_frame)).names == arm
+    with pytest.raises(ConversionError, match=r'JointState CDR: sequence of 7 doubles runs past the end at byte \d+'):
+        joint_positions(serialize(other_frame)[:-20])  # the names whole, the positions cut

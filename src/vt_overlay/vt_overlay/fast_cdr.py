@@ -28,6 +28,12 @@ _STAMP = struct.Struct('<iI')
 _STAMP_BE = struct.Struct('>iI')
 #: a JointState name or a pad name longer than this is a corrupt length field, not a name.
 MAX_STRING = 1 << 16
+#: layouts kept per message type (a recording has one or two publishers of each)
+_MAX_LAYOUTS = 16
+#: JointState layouts: the bytes from the frame id's length to the last name (a publisher sends the
+#: same ones every time; length-prefixed, so they fix where the positions start) -> the names and
+#: the offset of the positions' count. A message starting with such bytes skips the strings.
+_JOINT_LAYOUTS: dict[bytes, tuple[tuple[str, ...], int]] = {}
 
 
 class _Reader:
@@ -119,10 +125,20 @@ def joint_positions(data: bytes | bytearray | memoryview) -> JointPositions | No
         return None
     r = _Reader(data, 'JointState')
     stamp = r.stamp()
+    if not isinstance(data, memoryview):
+        for prefix, (names, off) in _JOINT_LAYOUTS.items():
+            if data.startswith(prefix, 12):
+                r.off = off
+                return JointPositions(list(names), r.doubles(), stamp)
     r.string()  # header.frame_id
     names = r.strings()
+    if not isinstance(data, memoryview):
+        if len(_JOINT_LAYOUTS) >= _MAX_LAYOUTS:
+            _JOINT_LAYOUTS.clear()
+        _JOINT_LAYOUTS[bytes(data[12 : r.off])] = (tuple(names), r.off)
     positions = r.doubles()
     return JointPositions(names, positions, stamp)
+
 
 
 class _Stamp(NamedTuple):
@@ -185,53 +201,84 @@ def taxel_frame(data: bytes | bytearray | memoryview) -> TaxelFrame | None:
     if count > len(data):
         raise r.fail(f'bad sequence length {count}')
     if n and count == len(pads) * n:
-        runs = _pad_runs(data, r.off, len(pads), n)
+        runs = _taxel_runs(data, r.off, len(pads), n)
         if runs is not None:
             readings, frame_ids = runs
             return checked_taxel_frame(stamp, tuple(pads), readings, normalized, frame_ids)
     return _taxels_one_by_one(data, r.off, count, stamp, frame_id, pads, n, normalized)
 
 
-def _pad_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: int) -> tuple[np.ndarray, tuple[str, ...]] | None:
-    """(pads, n, 3) forces and the pads' frames of a well-formed taxel sequence, read as arrays.
+class _TaxelLayout(NamedTuple):
+    """Where the values of a taxel sequence lie: one struct reads them all (see :func:`_taxel_runs`)."""
 
-    Every WrenchStamped of a pad carries the pad's frame, so from a pad's second taxel on they
-    are equally long and (ending on an 8-byte boundary) equally aligned: one strided view holds
-    the pad's frame-id lengths, one its names, one its forces. ``None`` when anything is not so
-    (frames that differ within a pad, a sequence that runs past the end, bytes after it): the
-    taxel-by-taxel reader then names the problem.
-    """
+    reader: struct.Struct  # per taxel: frame-id length, frame id, force x, y, z
+    lengths: tuple[int, ...]
+    names: tuple[bytes, ...]
+
+
+#: layouts by (first taxel's offset, message size), the few a recording has (one, usually)
+_LAYOUTS: dict[tuple[int, int], _TaxelLayout] = {}
+
+
+def _layout(data: bytes | bytearray | memoryview, off: int, count: int) -> _TaxelLayout | None:
+    """The layout of ``count`` WrenchStamped from ``off`` to the end of ``data`` (None: they do not fit it)."""
     size = len(data)
-    readings = np.empty((pads, n, 3))
-    frame_ids = []
-    for p in range(pads):
+    fmt, lengths, names, cursor = ['<'], [], [], off
+    for _ in range(count):
         if off + 12 > size:
             return None
         length = _U32.unpack_from(data, off + 8)[0]
         if length == 0 or length > MAX_STRING or off + 12 + length > size:
             return None
-        key = bytes(data[off + 12 : off + 11 + length])
         force = 4 + ((off + 12 + length - 4 + 7) & ~7)
-        if force + 48 > size:
+        fmt.append(f'{off + 8 - cursor}xI{length - 1}s{force - (off + 11 + length)}x3d')
+        lengths.append(length)
+        names.append(bytes(data[off + 12 : off + 11 + length]))
+        cursor = force + 24
+        off = 4 + ((force + 48 - 4 + 3) & ~3)  # the torque (zero by contract, not read), then alignment
+    if cursor + 24 != size:
+        return None
+    if len(_LAYOUTS) >= _MAX_LAYOUTS:
+        _LAYOUTS.clear()
+    return _TaxelLayout(struct.Struct(''.join(fmt)), tuple(lengths), tuple(names))
+
+
+def _taxel_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: int) -> tuple[np.ndarray, tuple[str, ...]] | None:
+    """(pads, n, 3) forces and the pads' frames of a well-formed taxel sequence, in one struct read.
+
+    The taxels of one recording are laid out alike from message to message (same frames, so
+    same lengths and alignment): their layout is worked out once and kept (by where the sequence
+    starts and the message size). A layout is used only when what it reads back has its frame
+    ids, so a message laid out otherwise gets its own. ``None`` when the sequence does not fit
+    the message or a pad's taxels name different frames: the taxel-by-taxel reader then names
+    the problem.
+    """
+    key = (off, len(data))
+    layout = _LAYOUTS.get(key)
+    values = None
+    if layout is not None:
+        values = layout.reader.unpack_from(data, off)
+        if values[0::5] != layout.lengths or values[1::5] != layout.names:
+            layout = values = None
+    if layout is None:
+        layout = _layout(data, off, pads * n)
+        if layout is None:
             return None
-        readings[p, 0] = _THREE_DOUBLES.unpack_from(data, force)
-        off = force + 48  # on an 8-byte boundary: every later taxel of the pad has the same layout
-        stride = ((12 + length + 7) & ~7) + 48
-        rest = n - 1
-        if rest:
-            if off + rest * stride > size:
-                return None
-            lengths = np.ndarray((rest,), '<u4', data, off + 8, (stride,))
-            names = np.ndarray((rest, length - 1), np.uint8, data, off + 12, (stride, 1))
-            if not (lengths == length).all() or not (names == np.frombuffer(key, np.uint8)).all():
-                return None
-            readings[p, 1:] = np.ndarray((rest, 3), '<f8', data, off + stride - 48, (stride, 8))
-            off += rest * stride
+        _LAYOUTS[key] = layout
+        values = layout.reader.unpack_from(data, off)
+    assert values is not None
+    names = layout.names
+    frame_ids = []
+    for p in range(pads):
+        own = names[p * n : (p + 1) * n]
+        if own.count(own[0]) != n:
+            return None
         try:
-            frame_ids.append(key.decode())
+            frame_ids.append(own[0].decode())
         except UnicodeDecodeError:
             return None
-    return (readings, tuple(frame_ids)) if off == size else None
+    readings = np.array([values[2::5], values[3::5], values[4::5]]).T.reshape(pads, n, 3)
+    return readings, tuple(frame_ids)
 
 
 def _taxels_one_by_one(data: bytes | bytearray | memoryview, off: int, count: int, stamp: int, frame_id: str,
