@@ -152,7 +152,7 @@ def timed(fn, src: Path, dst: Path) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--frames', type=int, default=150, help='frames of the short recording (the long one has twice as many)')
-    parser.add_argument('--repeats', type=int, default=5, help='rounds; each round runs all four on both recordings')
+    parser.add_argument('--repeats', type=int, default=9, help='rounds; each round runs all four on both recordings (the medians over them are printed)')
     parser.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'),
                         help='chunk compression of the recording and of all four outputs (default zstd, as recorded)')
     args = parser.parse_args()

@@ -4,11 +4,12 @@ mcap's Python ``Writer`` compresses every chunk with ``zstandard.compress`` at z
 level and default window. A chunk of camera frames is where that shows: the window (2 MiB at
 level 3, less for small inputs) cannot reach from an overlay back to the frame it was drawn on
 once a frame is over about a megabyte, so a 1280x720 overlay is stored as a full second image
-(measured: 3.8 MB and 26.5 ms a pair, where 2.0 MB and 16.5 ms do). Here each chunk is
-compressed at the same level with a window that covers the chunk (up to the writer's chunk
-size), so a message that repeats an earlier one in its chunk costs only its differences, at any
-frame size. Messages are appended to one buffer, compressed from it and written without
-intermediate copies.
+(``benchmarks/bench_bag_writer.py``: 3.8 MB and 22.8 ms a pair, where this writer takes 2.0 MB
+and 12.2 ms). Here each chunk is compressed at the same level with a window that covers the
+chunk (up to the writer's chunk size), so a message that repeats an earlier one in its chunk
+costs only its differences, at any frame size. Messages are appended to one buffer, compressed
+from it and written without intermediate copies; chunk CRCs come from ISA-L
+(:mod:`vt_msgs_py.bag.crc`), in under a tenth of zlib's time.
 
 Everything else is mcap's: the record classes (:mod:`mcap.records`) write the header, summary,
 indexes and footer, and the file is what mcap's ``Writer`` writes for the same calls, record for
