@@ -70,3 +70,48 @@ def test_written_chunks_pass_the_crc_check(tmp_path: Path, compression: str) -> 
     with open(path, 'rb') as f:
         assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) == 32
     assert len(list(open_bag(path))) == 32
+
+
+def _chunk_fields(path: Path, k: int) -> tuple[bytes, int, int, int]:
+    """The file's bytes, the chunk's offset, and where its uncompressed size and CRC fields are."""
+    start = chunk_indexes(path)[k].chunk_start_offset
+    # a Chunk record: opcode (1), length (8), start and end time (8 + 8), uncompressed size (8), CRC (4), ...
+    return path.read_bytes(), start, start + 25, start + 33
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', 'none'])
+def test_a_chunk_whose_size_field_lies_is_refused(tmp_path: Path, compression: str) -> None:
+    """mcap's own reader ignores the size field of lz4 and plain chunks; a chunk that disagrees
+    with its own records is corrupt all the same (a reader that sizes its buffer by the field
+    would cut records or read past them), so it is refused whatever its compression."""
+    path = blob_bag(tmp_path / compression, compression)
+    data, start, size_at, _ = _chunk_fields(path, 1)
+    size = int.from_bytes(data[size_at : size_at + 8], 'little')
+    lying = tmp_path / 'lying.mcap'
+    lying.write_bytes(data[:size_at] + (size - 8).to_bytes(8, 'little') + data[size_at + 8 :])
+    name = {'none': 'uncompressed'}.get(compression, compression)
+    with pytest.raises(BagError, match=rf'lying\.mcap: byte {start}: corrupt {name} chunk: .*'):
+        list(open_bag(lying))
+
+
+def test_a_chunk_without_a_crc_is_read_unchecked_as_the_format_says(tmp_path: Path) -> None:
+    """CRC 0 means "not computed" (MCAP spec): such a chunk is read, even one whose bytes changed."""
+    path = blob_bag(tmp_path / 'plain', 'none')
+    data, start, _, crc_at = _chunk_fields(path, 1)
+    bad = bytearray(data[:crc_at] + bytes(4) + data[crc_at + 4 :])
+    bad[start + chunk_indexes(path)[1].chunk_length // 2] ^= 0x01
+    unchecked = tmp_path / 'unchecked.mcap'
+    unchecked.write_bytes(bytes(bad))
+    got = [bytes(m.data) for m in open_bag(unchecked)]
+    want = [bytes(m.data) for m in open_bag(path)]
+    assert len(got) == 32 and sum(g != w for g, w in zip(got, want, strict=True)) == 1
+
+
+def test_a_corrupt_lz4_chunk_names_the_file_and_offset(tmp_path: Path) -> None:
+    path = blob_bag(tmp_path / 'lz4', 'lz4')
+    data, start, _, _ = _chunk_fields(path, 2)
+    middle = start + chunk_indexes(path)[2].chunk_length // 2
+    broken = tmp_path / 'broken.mcap'
+    broken.write_bytes(data[:middle] + bytes(64) + data[middle + 64 :])
+    with pytest.raises(BagError, match=rf'broken\.mcap: byte {start}: corrupt lz4 chunk'):
+        list(open_bag(broken))

@@ -121,3 +121,47 @@ def test_joint_states_of_a_known_layout_read_their_own_positions_and_stamp() -> 
     assert joint_positions(serialize(other_frame)).names == arm
     with pytest.raises(ConversionError, match=r'JointState CDR: sequence of 7 doubles runs past the end at byte \d+'):
         joint_positions(serialize(other_frame)[:-20])  # the names whole, the positions cut
+
+
+def test_corrupt_bytes_the_deserializer_refuses_are_refused_here_too() -> None:
+    """A string without its NUL, a nanosecond field of 1e9 or more: rosbags and stamp_to_ns refuse
+    them, and so do the CDR readers (every path, cached layouts included), naming the byte."""
+    taxels = serialize(numpy_to_taxels(np.zeros((2, 3, 3)), ['left', 'right'], True, 5))
+    assert taxel_frame(taxels) is not None  # its layout is kept now
+    at = taxels.index(b'right_pad') + len('right_pad')  # the NUL of the first right taxel's frame id
+    for bad, error in (
+        (taxels[:at] + b'X' + taxels[at + 1 :], r'TaxelArray CDR: frame_id of length 10 does not end in NUL at byte \d+'),
+        (taxels[:8] + (10**9).to_bytes(4, 'little') + taxels[12:], r'TaxelArray CDR: header.stamp.nanosec 1000000000 is outside \[0, 999999999\] at byte 8'),
+    ):
+        with pytest.raises(Exception, match='.'):
+            taxels_to_numpy(deserialize(bad, 'vt_msgs/msg/TaxelArray'))
+        with pytest.raises(ConversionError, match=error):
+            taxel_frame(bad)
+    joints = serialize(dict_to_joint_state({'joint1': 0.5}, 5))
+    assert joint_positions(joints) is not None
+    at = joints.index(b'joint1') + len('joint1')
+    with pytest.raises(ConversionError, match=r'JointState CDR: string of length 7 does not end in NUL at byte \d+'):
+        joint_positions(joints[:at] + b'X' + joints[at + 1 :])
+    with pytest.raises(ConversionError, match=r'JointState CDR: header.stamp.nanosec 1000000000 is outside \[0, 999999999\] at byte 8'):
+        joint_positions(joints[:8] + (10**9).to_bytes(4, 'little') + joints[12:])
+
+
+def test_a_message_of_a_kept_layouts_size_with_another_taxel_count_is_read_as_its_own() -> None:
+    """Layouts are kept by taxel count too: the same bytes declaring fewer taxels (the rest then
+    trailing) must fail as trailing bytes, not be read through the longer layout."""
+    six = numpy_to_taxels(np.zeros((1, 6, 3)), ['left'], True, 5)
+    data = serialize(six)
+    assert taxel_frame(data) == taxels_to_numpy(six)
+    four = bytearray(data)
+    per_pad = 4 + ((data.index(b'left\x00') + 5 - 4 + 3) & ~3)  # after the pad name, aligned: taxels_per_pad
+    count = 4 + ((per_pad + 5 - 4 + 3) & ~3)  # then normalized (1 byte), then the taxel count, aligned
+    assert [int.from_bytes(data[at : at + 4], 'little') for at in (per_pad, count)] == [6, 6]
+    four[per_pad : per_pad + 4] = four[count : count + 4] = (4).to_bytes(4, 'little')
+    with pytest.raises(ConversionError, match=r'TaxelArray CDR: \d+ bytes, but the taxels end at byte \d+'):
+        taxel_frame(bytes(four))
+
+
+def test_no_pads_and_trailing_bytes_is_refused() -> None:
+    empty = serialize(numpy_to_taxels(np.zeros((0, 2, 3)), [], True, 5))
+    with pytest.raises(ConversionError, match='bytes, but the taxels end at byte'):
+        taxel_frame(empty + bytes(24))

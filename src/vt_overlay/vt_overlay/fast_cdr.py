@@ -63,6 +63,9 @@ class _Reader:
         if self.off + 8 > len(self.data):
             raise self.fail('truncated')
         sec, nsec = _STAMP.unpack_from(self.data, self.off)
+        if nsec >= 1_000_000_000:
+            self.off += 4
+            raise self.fail(f'header.stamp.nanosec {nsec} is outside [0, 999999999]')
         self.off += 8
         return sec * 1_000_000_000 + nsec
 
@@ -70,6 +73,8 @@ class _Reader:
         n = self.u32()
         if n == 0 or n > MAX_STRING or self.off + n > len(self.data):
             raise self.fail(f'bad string length {n}')
+        if self.data[self.off + n - 1] != 0:
+            raise self.fail(f'string of length {n} does not end in NUL')
         raw = bytes(self.data[self.off : self.off + n - 1])
         self.off += n
         try:
@@ -105,6 +110,8 @@ def header_stamp_ns(data: bytes | bytearray | memoryview, what: str) -> int:
     if len(data) < 12:
         raise ConversionError(f'{what} CDR: truncated: {len(data)} bytes, the header stamp ends at byte 12')
     sec, nsec = _STAMP.unpack_from(data, 4) if data[1] == 1 else _STAMP_BE.unpack_from(data, 4)
+    if nsec >= 1_000_000_000:
+        raise ConversionError(f'{what} CDR: header.stamp.nanosec {nsec} is outside [0, 999999999] at byte 8')
     return sec * 1_000_000_000 + nsec
 
 
@@ -126,7 +133,7 @@ def joint_positions(data: bytes | bytearray | memoryview) -> JointPositions | No
     r = _Reader(data, 'JointState')
     stamp = r.stamp()
     if not isinstance(data, memoryview):
-        for prefix, (names, off) in _JOINT_LAYOUTS.items():
+        for prefix, (names, off) in list(_JOINT_LAYOUTS.items()):  # another thread may add one
             if data.startswith(prefix, 12):
                 r.off = off
                 return JointPositions(list(names), r.doubles(), stamp)
@@ -200,7 +207,7 @@ def taxel_frame(data: bytes | bytearray | memoryview) -> TaxelFrame | None:
     count = r.u32()
     if count > len(data):
         raise r.fail(f'bad sequence length {count}')
-    if n and count == len(pads) * n:
+    if n and pads and count == len(pads) * n:
         runs = _taxel_runs(data, r.off, len(pads), n)
         if runs is not None:
             readings, frame_ids = runs
@@ -211,32 +218,32 @@ def taxel_frame(data: bytes | bytearray | memoryview) -> TaxelFrame | None:
 class _TaxelLayout(NamedTuple):
     """Where the values of a taxel sequence lie: one struct reads them all (see :func:`_taxel_runs`)."""
 
-    reader: struct.Struct  # per taxel: frame-id length, frame id, force x, y, z
+    reader: struct.Struct  # per taxel: frame-id length, frame id (with its NUL), force x, y, z
     lengths: tuple[int, ...]
-    names: tuple[bytes, ...]
+    names: tuple[bytes, ...]  # with their NUL
 
 
-#: layouts by (first taxel's offset, message size), the few a recording has (one, usually)
-_LAYOUTS: dict[tuple[int, int], _TaxelLayout] = {}
+#: layouts by (first taxel's offset, message size, taxel count), the few a recording has (one, usually)
+_LAYOUTS: dict[tuple[int, int, int], _TaxelLayout] = {}
 
 
 def _layout(data: bytes | bytearray | memoryview, off: int, count: int) -> _TaxelLayout | None:
     """The layout of ``count`` WrenchStamped from ``off`` to the end of ``data`` (None: they do not fit it)."""
     size = len(data)
-    fmt, lengths, names, cursor = ['<'], [], [], off
+    fmt, lengths, names, cursor, end = ['<'], [], [], off, off
     for _ in range(count):
         if off + 12 > size:
             return None
         length = _U32.unpack_from(data, off + 8)[0]
-        if length == 0 or length > MAX_STRING or off + 12 + length > size:
+        if length == 0 or length > MAX_STRING or off + 12 + length > size or data[off + 11 + length] != 0:
             return None
         force = 4 + ((off + 12 + length - 4 + 7) & ~7)
-        fmt.append(f'{off + 8 - cursor}xI{length - 1}s{force - (off + 11 + length)}x3d')
+        fmt.append(f'{off + 8 - cursor}xI{length}s{force - (off + 12 + length)}x3d')  # the name with its NUL
         lengths.append(length)
-        names.append(bytes(data[off + 12 : off + 11 + length]))
-        cursor = force + 24
-        off = 4 + ((force + 48 - 4 + 3) & ~3)  # the torque (zero by contract, not read), then alignment
-    if cursor + 24 != size:
+        names.append(bytes(data[off + 12 : off + 12 + length]))
+        cursor, end = force + 24, force + 48  # the torque (zero by contract) is not read
+        off = 4 + ((end - 4 + 3) & ~3)
+    if end != size:
         return None
     if len(_LAYOUTS) >= _MAX_LAYOUTS:
         _LAYOUTS.clear()
@@ -248,12 +255,12 @@ def _taxel_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: in
 
     The taxels of one recording are laid out alike from message to message (same frames, so
     same lengths and alignment): their layout is worked out once and kept (by where the sequence
-    starts and the message size). A layout is used only when what it reads back has its frame
+    starts, the message size and the taxel count). A layout is used only when what it reads back has its frame
     ids, so a message laid out otherwise gets its own. ``None`` when the sequence does not fit
     the message or a pad's taxels name different frames: the taxel-by-taxel reader then names
     the problem.
     """
-    key = (off, len(data))
+    key = (off, len(data), pads * n)
     layout = _LAYOUTS.get(key)
     values = None
     if layout is not None:
@@ -274,7 +281,7 @@ def _taxel_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: in
         if own.count(own[0]) != n:
             return None
         try:
-            frame_ids.append(own[0].decode())
+            frame_ids.append(own[0][:-1].decode())
         except UnicodeDecodeError:
             return None
     readings = np.array([values[2::5], values[3::5], values[4::5]]).T.reshape(pads, n, 3)
@@ -294,6 +301,8 @@ def _taxels_one_by_one(data: bytes | bytearray | memoryview, off: int, count: in
             if length == 0 or length > MAX_STRING:
                 raise ConversionError(f'TaxelArray CDR: bad frame_id length {length} at byte {off + 8} of {size}')
             start = off + 12
+            if data[start + length - 1] != 0:
+                raise ConversionError(f'TaxelArray CDR: frame_id of length {length} does not end in NUL at byte {start} of {size}')
             key = bytes(data[start : start + length - 1])
             header = headers.get(key)
             if header is None:
@@ -303,7 +312,7 @@ def _taxels_one_by_one(data: bytes | bytearray | memoryview, off: int, count: in
             end = off + 48  # force, then the torque (zero by contract, not read)
             off = 4 + ((end - 4 + 3) & ~3)
             taxels.append(_Taxel(header, _Wrench(_Vector(fx, fy, fz))))
-    except (struct.error, UnicodeDecodeError) as exc:
+    except (struct.error, UnicodeDecodeError, IndexError) as exc:
         raise ConversionError(f'TaxelArray CDR: truncated or corrupt WrenchStamped at byte {off} of {size}: {exc}') from None
     if end != size:
         raise ConversionError(f'TaxelArray CDR: {size} bytes, but the taxels end at byte {end}')

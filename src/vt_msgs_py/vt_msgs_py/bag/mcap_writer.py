@@ -22,6 +22,7 @@ files back with mcap's reader, rosbags and mcap-ros2-support.
 from __future__ import annotations
 
 import struct
+import sys
 from collections.abc import Callable
 from typing import IO
 
@@ -196,10 +197,18 @@ class McapWriter:
     def chunk_view(self, offset: int, size: int) -> memoryview:
         """A writable view of ``size`` bytes of the open chunk from ``offset`` (as :meth:`add_message` returned).
 
-        Edits through it are what the chunk compresses. While it (or an array on it) lives the
-        chunk cannot grow: a further :meth:`add_message` raises ``BufferError``.
+        Edits through it are what the chunk compresses. Release it before the chunk grows again,
+        and check :meth:`chunk_held_elsewhere` then: an array made on it may outlive the view
+        without locking the chunk (``np.ndarray(buffer=view)`` keeps the chunk, not the view).
         """
         return memoryview(self._chunk)[offset : offset + size]
+
+    def chunk_held_elsewhere(self) -> bool:
+        """Whether anything besides this writer references the open chunk (an array left on a view of it).
+
+        Growing the chunk moves it in memory: such an array would then point at freed memory.
+        """
+        return sys.getrefcount(self._chunk) > 2  # the attribute and the call's argument
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """A metadata record, written outside chunks (the open chunk stays open)."""

@@ -114,6 +114,7 @@ class BagWriter:
         self._max_span_ns = int(max_chunk_duration_s * 1e9)
         self._compression = compression
         self._finished = False
+        self._editing = False  # inside write_raw_in_place's block
         self._custom: dict[str, str] = {}
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
@@ -270,18 +271,27 @@ class BagWriter:
         What the caller changes in the view before the block ends is what the file holds. Replay
         draws overlays this way: an overlay is its frame's bytes with some pixels changed, and
         drawing on the chunk's copy of the frame saves copying every frame once more (0.1 ms a
-        640x480 frame). Inside the block nothing else may be written to this bag, and after it
-        nothing may keep an array on the view: the chunk cannot grow while one lives (the next
-        write raises ``BufferError``), and an edit after the block may come after the chunk was
-        compressed.
+        640x480 frame). When the block raises, the message is reset to ``data`` (nothing
+        half-edited reaches the file) and the error goes on.
+
+        :raises BufferError: something is written to, flushed or finished on this bag inside the
+            block (that could close the chunk under the view), or an array on the view outlives
+            the block (the chunk could move under it).
         """
-        offset = self._append(topic, msgtype, data, log_time_ns, publish_time_ns)
+        offset, payload = self._append(topic, msgtype, data, log_time_ns, publish_time_ns)
         assert self._mcap is not None
-        view = self._mcap.chunk_view(offset, len(data))
+        view = self._mcap.chunk_view(offset, len(payload))
+        self._editing = True
         try:
             yield view
+        except BaseException:
+            view[:] = payload
+            raise
         finally:
+            self._editing = False
             view.release()
+        if self._mcap.chunk_held_elsewhere():
+            raise BufferError(f'{self.path}: {topic}: an array on the in-place view outlives its block')
         self._close_full_chunk()
 
     def _append(
@@ -291,8 +301,8 @@ class BagWriter:
         data: bytes | bytearray | memoryview,
         log_time_ns: int,
         publish_time_ns: int | None,
-    ) -> int:
-        """Add one message to the open chunk (closing it first when it spans too long); its payload's offset there."""
+    ) -> tuple[int, bytes | bytearray]:
+        """Add one message to the open chunk (closing it first when it spans too long): its payload and offset there."""
         self._check_open()
         log_time = checked_stamp('log_time_ns', log_time_ns)
         publish_time = log_time if publish_time_ns is None else checked_stamp('publish_time_ns', publish_time_ns)
@@ -317,8 +327,8 @@ class BagWriter:
         self._chunk_max = max(self._chunk_max, log_time)
         self._first = log_time if self._first is None else min(self._first, log_time)
         self._last = max(self._last, log_time)
-        self._chunk_bytes += len(data) + _MESSAGE_OVERHEAD
-        return offset
+        self._chunk_bytes += len(payload) + _MESSAGE_OVERHEAD
+        return offset, payload
 
     def _close_full_chunk(self) -> None:
         if self._chunk_bytes >= self._chunk_size:
@@ -330,6 +340,7 @@ class BagWriter:
         Writes do this by themselves (by size and by log-time span); a recorder that may sit idle
         calls it from a timer so that an idle period cannot hold data unwritten.
         """
+        self._check_not_editing()
         if self._mcap is not None and not self._finished:
             self._mcap.flush()
         self._chunk_bytes = 0
@@ -372,6 +383,7 @@ class BagWriter:
         Idempotent; also run on leaving the ``with`` block. When the disk fails here the error is
         raised, the file is closed all the same and keeps its complete chunks (no metadata.yaml).
         """
+        self._check_not_editing()
         if self._finished:
             return
         self.open()
@@ -390,7 +402,12 @@ class BagWriter:
             self._stream.close()
         write_metadata(meta, self.folder)
 
+    def _check_not_editing(self) -> None:
+        if self._editing:
+            raise BufferError(f'{self.path}: inside write_raw_in_place: nothing else can be written until its block ends')
+
     def _check_open(self) -> None:
+        self._check_not_editing()
         if self._finished:
             raise BagError(f'{self.path}: the bag is finished; nothing more can be written to it')
 
