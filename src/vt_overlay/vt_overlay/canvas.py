@@ -235,8 +235,8 @@ class Canvas:
             self.style = Style.for_size(self.width, self.height)
 
     def detach(self) -> None:
-        """Let go of the frame drawn on: it is the caller's buffer (replay's lies in a bag chunk that
-        cannot grow while an array on it lives), and the next frame brings its own."""
+        """Let go of the frame drawn on: it is the caller's buffer, and the next frame brings its own
+        (replay's lies in a bag chunk, which nothing may hold once the overlay is drawn)."""
         self._image = None  # type: ignore[assignment]
 
     def color(self, rgb: tuple[int, int, int]) -> tuple[float, ...]:

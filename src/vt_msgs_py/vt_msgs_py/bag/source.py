@@ -10,9 +10,11 @@ records are parsed with mcap's own ``StreamReader``/``breakup_chunk``, and this 
 - *truncation*: a file that ends inside a record (no footer, last chunk partial) yields every
   message of its complete chunks and then emits exactly one :class:`BagTruncatedWarning` naming
   the file and the byte offset where the readable part ends;
-- *corruption*: bad magic, a record over ``record_size_limit``, an undecompressable or
-  CRC-failing chunk, or an index pointing outside the file raise :class:`BagError` naming the
-  file and the byte offset (messages before it have been yielded already).
+- *corruption*: bad magic, a record over ``record_size_limit``, a chunk that does not
+  decompress, is of an unknown compression, disagrees with its size field or fails its CRC
+  (checked here, with :mod:`vt_msgs_py.bag.crc`), or an index pointing outside the file raise
+  :class:`BagError` naming the file and the byte offset (messages before it have been yielded
+  already).
 """
 
 from __future__ import annotations
