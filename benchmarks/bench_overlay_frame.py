@@ -133,7 +133,7 @@ def main() -> None:
         mo, mn = float(np.median(ours)), float(np.median(naive))
         say(
             f'{size[0]}x{size[1]}: ours median {mo:7.1f} us (p99 {np.percentile(ours, 99):7.1f}) | '
-            f'naive median {mn:7.1f} us (p99 {np.percentile(naive, 99):7.1f}) | ratio {mo / mn:.2f} | '
+            f'naive median {mn:7.1f} us (p99 {np.percentile(naive, 99):7.1f}) | ratio {mo / mn:.3f} | '
             f'target median <= {target:.0f} us' + (' and <= 0.4 x naive' if size == (640, 480) else '')
         )
 

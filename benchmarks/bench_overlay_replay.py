@@ -189,8 +189,8 @@ def main() -> None:
         for name, ms in med.items():
             spread = ', '.join(f'{v:.2f}' for v in marginal[name])
             out.write(f'  {name:6s} median {ms:7.3f} ms/frame  (rounds: {spread})\n')
-        out.write(f'  ours / copy  = {ratio_copy:.2f} (median of rounds; target <= 1.5)\n')
-        out.write(f'  ours / naive = {ratio_naive:.2f} (median of rounds; target <= 0.7)\n')
+        out.write(f'  ours / copy  = {ratio_copy:.3f} (median of rounds; target <= 1.5)\n')
+        out.write(f'  ours / naive = {ratio_naive:.3f} (median of rounds; target <= 0.7)\n')
         out.write(f'  beyond the copy: ours {med["ours"] - med["copy"]:.3f} ms, naive {med["naive"] - med["copy"]:.3f} ms per frame\n')
         out.write(f'  beyond the floor: ours {med["ours"] - med["floor"]:.3f} ms, naive {med["naive"] - med["floor"]:.3f} ms per frame'
                   f' (floor / naive = {med["floor"] / med["naive"]:.2f})\n')
