@@ -5,10 +5,13 @@ TaxelArray per camera frame. rosbags' generic deserializer builds a dataclass pe
 about 16 us for a JointState and 130 us for a TaxelArray of 2 x 9 WrenchStamped, more than the
 overlay itself costs per frame. These readers walk the little-endian CDR layout (alignment
 relative to the end of the 4-byte encapsulation header, as rosbag2 stores it) and hand the
-values to the same converters as a decoded message would (:func:`vt_msgs_py.convert.taxels_to_numpy`,
+values to the same checks as a decoded message gets (:func:`vt_msgs_py.convert.checked_taxel_frame`,
 :meth:`~vt_overlay.joint_tracker.JointTracker.update`), so every check on the values stays in
-one place; :func:`header_stamp_ns` reads only a message's header stamp (a taxel sample that is
-never the nearest one to a frame is never decoded). A big-endian payload returns ``None`` (the
+one place. Both keep the layouts they meet (a recording's publishers send the same names and
+frames every time): after a publisher's first message a JointState skips its names, and a
+TaxelArray's taxels come out of one ``struct`` call. :func:`header_stamp_ns` reads only a
+message's header stamp (a taxel sample that is never the nearest one to a frame is never
+decoded). A big-endian payload returns ``None`` (the
 caller decodes it the slow way); truncated or inconsistent bytes raise
 :class:`~vt_msgs_py.errors.ConversionError` with the byte offset.
 """
@@ -147,7 +150,6 @@ def joint_positions(data: bytes | bytearray | memoryview) -> JointPositions | No
     return JointPositions(names, positions, stamp)
 
 
-
 class _Stamp(NamedTuple):
     sec: int
     nanosec: int
@@ -245,8 +247,6 @@ def _layout(data: bytes | bytearray | memoryview, off: int, count: int) -> _Taxe
         off = 4 + ((end - 4 + 3) & ~3)
     if end != size:
         return None
-    if len(_LAYOUTS) >= _MAX_LAYOUTS:
-        _LAYOUTS.clear()
     return _TaxelLayout(struct.Struct(''.join(fmt)), tuple(lengths), tuple(names))
 
 
@@ -254,11 +254,11 @@ def _taxel_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: in
     """(pads, n, 3) forces and the pads' frames of a well-formed taxel sequence, in one struct read.
 
     The taxels of one recording are laid out alike from message to message (same frames, so
-    same lengths and alignment): their layout is worked out once and kept (by where the sequence
-    starts, the message size and the taxel count). A layout is used only when what it reads back has its frame
-    ids, so a message laid out otherwise gets its own. ``None`` when the sequence does not fit
-    the message or a pad's taxels name different frames: the taxel-by-taxel reader then names
-    the problem.
+    same lengths and alignment): their layout is worked out once and kept (by where the
+    sequence starts, the message size and the taxel count). A layout is used only when what it
+    reads back has its frame-id lengths and frame ids, so a message laid out otherwise gets its
+    own. ``None`` when the sequence does not fit the message or a pad's taxels name different
+    frames: the taxel-by-taxel reader then names the problem.
     """
     key = (off, len(data), pads * n)
     layout = _LAYOUTS.get(key)
@@ -271,6 +271,8 @@ def _taxel_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: in
         layout = _layout(data, off, pads * n)
         if layout is None:
             return None
+        if len(_LAYOUTS) >= _MAX_LAYOUTS:
+            _LAYOUTS.clear()
         _LAYOUTS[key] = layout
         values = layout.reader.unpack_from(data, off)
     assert values is not None
