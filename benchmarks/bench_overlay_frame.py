@@ -10,6 +10,8 @@ frames (each in its steady state; load on a shared machine drifts over both alik
 own engine over the same input sequence.
 
 Targets (issue 4): 640x480 median <= 250 us and <= 0.4 x naive; 224x224 median <= 150 us.
+Each result line is followed by how often other processes took the core during it
+(:mod:`contention`): the ratio reads worse on a busy machine.
 
     .venv/bin/python benchmarks/bench_overlay_frame.py [--frames 3000]
 """
@@ -24,6 +26,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from contention import Contention
 
 from vt_msgs_py.convert import TaxelFrame
 from vt_overlay.canvas import draw_op
@@ -129,13 +132,15 @@ def main() -> None:
     targets = {(640, 480): 250.0, (224, 224): 150.0}
     say(f'overlay per-frame cost, multi_arrows, 2 pads x 9 taxels, one core, {args.frames} frames')
     for size, target in targets.items():
-        ours, naive = run(size, args.frames)
+        with Contention() as contention:
+            ours, naive = run(size, args.frames)
         mo, mn = float(np.median(ours)), float(np.median(naive))
         say(
             f'{size[0]}x{size[1]}: ours median {mo:7.1f} us (p99 {np.percentile(ours, 99):7.1f}) | '
             f'naive median {mn:7.1f} us (p99 {np.percentile(naive, 99):7.1f}) | ratio {mo / mn:.3f} | '
             f'target median <= {target:.0f} us' + (' and <= 0.4 x naive' if size == (640, 480) else '')
         )
+        say(f'  {contention.line()}')
 
 
 if __name__ == '__main__':

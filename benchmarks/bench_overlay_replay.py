@@ -20,7 +20,9 @@ rounds that run all four one after the other (so that load on a shared machine h
 alike); the medians over rounds are printed. The process keeps freed frame-sized buffers
 (:func:`vt_overlay.replay_runner.steady_allocator`, as ``vt-overlay replay`` does): otherwise
 page faults add 10-30 % and most of the spread, differently for each approach. Targets
-(issue 4): ours <= 1.5 x copy and <= 0.7 x naive.
+(issue 4): ours <= 1.5 x copy and <= 0.7 x naive. The last line says how often other
+processes took the core during the rounds (:mod:`contention`): the ratios read worse on a busy
+machine.
 
     .venv/bin/python benchmarks/bench_overlay_replay.py [--frames 150]
 """
@@ -38,6 +40,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from contention import Contention
 
 from vt_msgs_py.bag import BagWriter, open_bag
 from vt_msgs_py.convert import (
@@ -174,11 +177,12 @@ def main() -> None:
         ours(short, work / 'warm')  # imports, caches
         shutil.rmtree(work / 'warm')
         marginal: dict[str, list[float]] = {'copy': [], 'floor': [], 'ours': [], 'naive': []}
-        for r in range(args.repeats):  # interleaved, so that load from other processes hits all four alike
-            for fn in (copy, floor, ours, naive):
-                t_long = timed(fn, long, work / f'{fn.__name__}_long_{r}')
-                t_short = timed(fn, short, work / f'{fn.__name__}_short_{r}')
-                marginal[fn.__name__].append((t_long - t_short) / args.frames * 1e3)
+        with Contention() as contention:
+            for r in range(args.repeats):  # interleaved, so that load from other processes hits all four alike
+                for fn in (copy, floor, ours, naive):
+                    t_long = timed(fn, long, work / f'{fn.__name__}_long_{r}')
+                    t_short = timed(fn, short, work / f'{fn.__name__}_short_{r}')
+                    marginal[fn.__name__].append((t_long - t_short) / args.frames * 1e3)
         med = {name: float(np.median(values)) for name, values in marginal.items()}
         ratio_copy = float(np.median(np.divide(marginal['ours'], marginal['copy'])))
         ratio_naive = float(np.median(np.divide(marginal['ours'], marginal['naive'])))
@@ -194,6 +198,7 @@ def main() -> None:
         out.write(f'  beyond the copy: ours {med["ours"] - med["copy"]:.3f} ms, naive {med["naive"] - med["copy"]:.3f} ms per frame\n')
         out.write(f'  beyond the floor: ours {med["ours"] - med["floor"]:.3f} ms, naive {med["naive"] - med["floor"]:.3f} ms per frame'
                   f' (floor / naive = {med["floor"] / med["naive"]:.2f})\n')
+        out.write(f'  {contention.line()}\n')
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

@@ -55,3 +55,21 @@ def test_compressed_round_trip_keeps_codec_and_source_encoding() -> None:
     out = encode_frame(frame)
     assert out.format == msg.format == 'rgb8; png compressed bgr8'
     assert (compressed_to_numpy(out)[..., 2] == 200).all()  # still red after the round trip
+
+
+def test_raw_cdr_refuses_what_the_other_cdr_readers_refuse() -> None:
+    """A nanosecond field of 1e9 or more, a string without its NUL or of length 0: refused with the
+    byte offset, as the JointState and TaxelArray readers do (fast_cdr), not read as a frame."""
+    data = serialize(numpy_to_image(np.zeros((2, 2, 3), np.uint8), 'rgb8', 5, 'cam'))
+    with pytest.raises(ConversionError, match=r'Image CDR: header.stamp.nanosec 1000000000 is outside \[0, 999999999\] at byte 8'):
+        RawImageCdr.parse(data[:8] + (10**9).to_bytes(4, 'little') + data[12:])
+    # frame_id 'cam': length 4 at byte 12, then b'cam\0'; replace the NUL
+    assert data[12:20] == b'\x04\x00\x00\x00cam\x00'
+    with pytest.raises(ConversionError, match=r'Image CDR: header.frame_id: string of length 4 does not end in NUL at byte 16'):
+        RawImageCdr.parse(data[:19] + b'x' + data[20:])
+    with pytest.raises(ConversionError, match=r'Image CDR: header.frame_id: bad string length 0 at byte 12'):
+        RawImageCdr.parse(data[:12] + b'\x00\x00\x00\x00' + data[16:])
+    # the encoding 'rgb8' (length 5) follows height and width at byte 20
+    assert data[28:37] == b'\x05\x00\x00\x00rgb8\x00'
+    with pytest.raises(ConversionError, match=r'Image CDR: encoding: string of length 5 does not end in NUL at byte 32'):
+        RawImageCdr.parse(data[:36] + b'!' + data[37:])

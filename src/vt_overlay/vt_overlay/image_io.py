@@ -120,19 +120,19 @@ class RawImageCdr:
     def parse(cls, data: bytes | bytearray | memoryview) -> RawImageCdr | None:
         """The layout, or ``None`` when the bytes are not a plain little-endian Image we can draw on.
 
-        :raises ConversionError: the bytes are truncated or inconsistent.
+        :raises ConversionError: the bytes are truncated or inconsistent (a string without its
+            NUL, a nanosecond field of 1e9 or more: what the other CDR readers refuse too).
         """
         try:
             if data[1] != 1:  # encapsulation kind: 0x0001 is CDR little-endian
                 return None
             sec, nsec = struct.unpack_from('<iI', data, 4)
-            n = _U32.unpack_from(data, 12)[0]
-            frame_id = bytes(data[16 : 16 + n - 1]).decode()
-            off = _align(16 + n)
+            if nsec >= 1_000_000_000:
+                raise ConversionError(f'Image CDR: header.stamp.nanosec {nsec} is outside [0, 999999999] at byte 8')
+            frame_id, end = _string(data, 12, 'header.frame_id')
+            off = _align(end)
             height, width = struct.unpack_from('<II', data, off)
-            n = _U32.unpack_from(data, off + 8)[0]
-            encoding = bytes(data[off + 12 : off + 12 + n - 1]).decode()
-            off += 12 + n
+            encoding, off = _string(data, off + 8, 'encoding')
             bigendian = data[off]
             off = _align(off + 1)
             step, size = struct.unpack_from('<II', data, off)
@@ -162,6 +162,20 @@ class RawImageCdr:
             strides=(self.step, channels * dtype.itemsize, dtype.itemsize),
         )
         return arr[:, :, 0] if channels == 1 else arr
+
+
+def _string(data: bytes | bytearray | memoryview, at: int, field: str) -> tuple[str, int]:
+    """The CDR string whose length field is at byte ``at``, and the offset after it (unaligned).
+
+    :raises ConversionError: a length of 0 or past the end, or no NUL at the end of the string.
+    """
+    n = _U32.unpack_from(data, at)[0]
+    start = at + 4
+    if n == 0 or start + n > len(data):
+        raise ConversionError(f'Image CDR: {field}: bad string length {n} at byte {at} of {len(data)}')
+    if data[start + n - 1] != 0:
+        raise ConversionError(f'Image CDR: {field}: string of length {n} does not end in NUL at byte {start}')
+    return bytes(data[start : start + n - 1]).decode(), start + n
 
 
 def _align(offset: int) -> int:
