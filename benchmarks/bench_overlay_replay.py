@@ -17,12 +17,13 @@ recorder writes them). Four ways to process it, each writing a new bag with the 
 The marginal cost per frame is (time for 2N frames - time for N frames) / N, so start-up
 (imports, URDF, first chunk) cancels out. Times are this process's CPU time, in ``--repeats``
 rounds that run all four one after the other (so that load on a shared machine hits all
-alike); the medians over rounds are printed. The process keeps freed frame-sized buffers
-(:func:`vt_overlay.replay_runner.steady_allocator`, as ``vt-overlay replay`` does): otherwise
-page faults add 10-30 % and most of the spread, differently for each approach. Targets
-(issue 4): ours <= 1.5 x copy and <= 0.7 x naive. The last line says how often other
-processes took the core during the rounds (:mod:`contention`): the ratios read worse on a busy
-machine.
+alike, in an order rotated from round to round), each after an untimed run of its own (its
+steady state, as in a process of its own); the medians over rounds are printed. The process
+keeps freed frame-sized buffers (:func:`vt_overlay.replay_runner.steady_allocator`, as
+``vt-overlay replay`` does): otherwise page faults add 10-30 % and most of the spread,
+differently for each approach. Targets (issue 4): ours <= 1.5 x copy and <= 0.7 x naive. The
+last line says how often other processes took the core during the rounds (:mod:`contention`):
+the ratios read worse on a busy machine.
 
     .venv/bin/python benchmarks/bench_overlay_replay.py [--frames 150]
 """
@@ -178,8 +179,13 @@ def main() -> None:
         shutil.rmtree(work / 'warm')
         marginal: dict[str, list[float]] = {'copy': [], 'floor': [], 'ours': [], 'naive': []}
         with Contention() as contention:
+            approaches = (copy, floor, ours, naive)
             for r in range(args.repeats):  # interleaved, so that load from other processes hits all four alike
-                for fn in (copy, floor, ours, naive):
+                for fn in approaches[r % 4 :] + approaches[: r % 4]:  # rotated: each follows each as often
+                    # one untimed run first: an approach timed right after another inherits that one's heap
+                    # (after naive's decoded messages, the next replay ran up to 1 ms a frame slower), while
+                    # vt-overlay replay runs in a process of its own; so each is timed in its own steady state
+                    timed(fn, short, work / f'{fn.__name__}_warm_{r}')
                     t_long = timed(fn, long, work / f'{fn.__name__}_long_{r}')
                     t_short = timed(fn, short, work / f'{fn.__name__}_short_{r}')
                     marginal[fn.__name__].append((t_long - t_short) / args.frames * 1e3)
