@@ -165,3 +165,23 @@ def test_no_pads_and_trailing_bytes_is_refused() -> None:
     empty = serialize(numpy_to_taxels(np.zeros((0, 2, 3)), [], True, 5))
     with pytest.raises(ConversionError, match='bytes, but the taxels end at byte'):
         taxel_frame(empty + bytes(24))
+
+
+def test_taxel_arrays_of_a_known_header_read_their_own_fields() -> None:
+    """After a driver's first message its header (frame, pads, taxels per pad, normalized, count)
+    is taken from the header kept for those bytes: stamps and readings must still be each message's
+    own, and a header differing in one byte (the normalized flag, the pad order) read as its own."""
+    rng = np.random.default_rng(12)
+    for k in range(3):
+        msg = numpy_to_taxels(rng.uniform(-1, 1, (2, 9, 3)), ['left', 'right'], True, 1_000 + k)
+        assert taxel_frame(serialize(msg)) == taxels_to_numpy(msg)
+    raw = numpy_to_taxels(rng.uniform(-300, 300, (2, 9, 3)), ['left', 'right'], False, 7)
+    swapped = numpy_to_taxels(rng.uniform(-1, 1, (2, 9, 3)), ['right', 'left'], True, 8)
+    for msg in (raw, swapped, raw):
+        got = taxel_frame(serialize(msg))
+        assert got == taxels_to_numpy(msg) and (got.normalized, got.pads) == (msg.normalized, tuple(msg.pads))
+    lying = deserialize(serialize(raw), 'vt_msgs/msg/TaxelArray')
+    lying.normalized = True  # raw microtesla under a header that says normalized: one byte differs
+    assert sum(a != b for a, b in zip(serialize(lying), serialize(raw), strict=True)) == 1
+    with pytest.raises(ConversionError, match=r'outside \[-1, 1\] although normalized is true'):
+        taxel_frame(serialize(lying))

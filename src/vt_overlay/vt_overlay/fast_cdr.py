@@ -9,7 +9,8 @@ values to the same checks as a decoded message gets (:func:`vt_msgs_py.convert.c
 :meth:`~vt_overlay.joint_tracker.JointTracker.update`), so every check on the values stays in
 one place. Both keep the layouts they meet (a recording's publishers send the same names and
 frames every time): after a publisher's first message a JointState skips its names, and a
-TaxelArray's taxels come out of one ``struct`` call. :func:`header_stamp_ns` reads only a
+TaxelArray skips its header, has its taxels' frame ids checked in one ``struct`` call and its
+forces gathered from a float64 view of the bytes. :func:`header_stamp_ns` reads only a
 message's header stamp (a taxel sample that is never the nearest one to a frame is never
 decoded). A big-endian payload returns ``None`` (the
 caller decodes it the slow way); truncated or inconsistent bytes raise
@@ -199,6 +200,38 @@ def taxel_frame(data: bytes | bytearray | memoryview) -> TaxelFrame | None:
         return None
     r = _Reader(data, 'TaxelArray')
     stamp = r.stamp()
+    header = _taxel_header(r, data)
+    frame_id, pads, n, normalized, count = header
+    if n and pads and count == len(pads) * n:
+        runs = _taxel_runs(data, r.off, len(pads), n)
+        if runs is not None:
+            readings, frame_ids = runs
+            return checked_taxel_frame(stamp, pads, readings, normalized, frame_ids)
+    return _taxels_one_by_one(data, r.off, count, stamp, frame_id, list(pads), n, normalized)
+
+
+class _TaxelHeader(NamedTuple):
+    """A TaxelArray's fields between its stamp and its taxels."""
+
+    frame_id: str
+    pads: tuple[str, ...]
+    taxels_per_pad: int
+    normalized: bool
+    count: int  # taxels in the sequence
+
+
+#: TaxelArray headers: the bytes from the frame id's length to the taxel count (a driver sends the
+#: same ones every time) -> the fields and the offset of the first taxel.
+_TAXEL_HEADERS: dict[bytes, tuple[_TaxelHeader, int]] = {}
+
+
+def _taxel_header(r: _Reader, data: bytes | bytearray | memoryview) -> _TaxelHeader:
+    """The fields after the stamp, ``r`` left at the first taxel; a header met before is not parsed again."""
+    if not isinstance(data, memoryview):
+        for prefix, (known, off) in list(_TAXEL_HEADERS.items()):  # another thread may add one
+            if data.startswith(prefix, 12):
+                r.off = off
+                return known
     frame_id = r.string()
     pads = r.strings()
     n = r.u32()
@@ -209,85 +242,92 @@ def taxel_frame(data: bytes | bytearray | memoryview) -> TaxelFrame | None:
     count = r.u32()
     if count > len(data):
         raise r.fail(f'bad sequence length {count}')
-    if n and pads and count == len(pads) * n:
-        runs = _taxel_runs(data, r.off, len(pads), n)
-        if runs is not None:
-            readings, frame_ids = runs
-            return checked_taxel_frame(stamp, tuple(pads), readings, normalized, frame_ids)
-    return _taxels_one_by_one(data, r.off, count, stamp, frame_id, pads, n, normalized)
+    header = _TaxelHeader(frame_id, tuple(pads), n, normalized, count)
+    if not isinstance(data, memoryview):
+        if len(_TAXEL_HEADERS) >= _MAX_LAYOUTS:
+            _TAXEL_HEADERS.clear()
+        _TAXEL_HEADERS[bytes(data[12 : r.off])] = (header, r.off)
+    return header
 
 
 class _TaxelLayout(NamedTuple):
-    """Where the values of a taxel sequence lie: one struct reads them all (see :func:`_taxel_runs`)."""
+    """Where the values of a taxel sequence lie (see :func:`_taxel_runs`).
 
-    reader: struct.Struct  # per taxel: frame-id length, frame id (with its NUL), force x, y, z
-    lengths: tuple[int, ...]
-    names: tuple[bytes, ...]  # with their NUL
+    A message is laid out alike when ``check`` reads ``expected`` back from it; its forces are
+    then gathered at ``forces`` from the message seen as float64s from byte 4 (CDR aligns
+    doubles to 8 from there).
+    """
+
+    check: struct.Struct  # per taxel: frame-id length and frame id (with its NUL); the values skipped
+    expected: tuple[int | bytes, ...]
+    forces: np.ndarray  # (taxels * 3,) float64 indices of force x, y, z, taxel after taxel
+    frame_ids: tuple[str, ...] | None  # per pad; None when a pad's taxels name different frames
 
 
 #: layouts by (first taxel's offset, message size, taxel count), the few a recording has (one, usually)
 _LAYOUTS: dict[tuple[int, int, int], _TaxelLayout] = {}
 
 
-def _layout(data: bytes | bytearray | memoryview, off: int, count: int) -> _TaxelLayout | None:
-    """The layout of ``count`` WrenchStamped from ``off`` to the end of ``data`` (None: they do not fit it)."""
+def _layout(data: bytes | bytearray | memoryview, off: int, pads: int, n: int) -> _TaxelLayout | None:
+    """The layout of ``pads * n`` WrenchStamped from ``off`` to the end of ``data`` (None: they do not fit it)."""
     size = len(data)
-    fmt, lengths, names, cursor, end = ['<'], [], [], off, off
-    for _ in range(count):
+    fmt, expected, forces, names, cursor, end = ['<'], [], [], [], off, off
+    for _ in range(pads * n):
         if off + 12 > size:
             return None
         length = _U32.unpack_from(data, off + 8)[0]
         if length == 0 or length > MAX_STRING or off + 12 + length > size or data[off + 11 + length] != 0:
             return None
         force = 4 + ((off + 12 + length - 4 + 7) & ~7)
-        fmt.append(f'{off + 8 - cursor}xI{length}s{force - (off + 12 + length)}x3d')  # the name with its NUL
-        lengths.append(length)
-        names.append(bytes(data[off + 12 : off + 12 + length]))
-        cursor, end = force + 24, force + 48  # the torque (zero by contract) is not read
+        fmt.append(f'{off + 8 - cursor}xI{length}s')  # the name with its NUL
+        name = bytes(data[off + 12 : off + 12 + length])
+        expected += [length, name]
+        names.append(name)
+        forces += [(force - 4) // 8 + k for k in range(3)]
+        cursor, end = off + 12 + length, force + 48  # the stamp, force and torque (zero by contract) are not checked
         off = 4 + ((end - 4 + 3) & ~3)
     if end != size:
         return None
-    return _TaxelLayout(struct.Struct(''.join(fmt)), tuple(lengths), tuple(names))
+    frame_ids: list[str] | None = []
+    for p in range(pads):
+        own = names[p * n : (p + 1) * n]
+        try:
+            if own.count(own[0]) != n:
+                raise ValueError('a pad whose taxels name different frames')
+            frame_ids.append(own[0][:-1].decode())
+        except (ValueError, UnicodeDecodeError):
+            frame_ids = None
+            break
+    return _TaxelLayout(struct.Struct(''.join(fmt)), tuple(expected), np.array(forces, dtype=np.intp),
+                        tuple(frame_ids) if frame_ids is not None else None)
 
 
 def _taxel_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: int) -> tuple[np.ndarray, tuple[str, ...]] | None:
-    """(pads, n, 3) forces and the pads' frames of a well-formed taxel sequence, in one struct read.
+    """(pads, n, 3) forces and the pads' frames of a well-formed taxel sequence, in two calls.
 
     The taxels of one recording are laid out alike from message to message (same frames, so
     same lengths and alignment): their layout is worked out once and kept (by where the
-    sequence starts, the message size and the taxel count). A layout is used only when what it
-    reads back has its frame-id lengths and frame ids, so a message laid out otherwise gets its
-    own. ``None`` when the sequence does not fit the message or a pad's taxels name different
-    frames: the taxel-by-taxel reader then names the problem.
+    sequence starts, the message size and the taxel count). A layout is used only when the
+    message has its frame-id lengths and frame ids, read back with one ``struct`` call, so a
+    message laid out otherwise gets its own; the forces are then one gather from a float64 view
+    of the bytes (no Python float per value). ``None`` when the sequence does not fit the message
+    or a pad's taxels name different frames: the taxel-by-taxel reader then names the problem.
     """
     key = (off, len(data), pads * n)
     layout = _LAYOUTS.get(key)
-    values = None
-    if layout is not None:
-        values = layout.reader.unpack_from(data, off)
-        if values[0::5] != layout.lengths or values[1::5] != layout.names:
-            layout = values = None
+    if layout is not None and layout.check.unpack_from(data, off) != layout.expected:
+        layout = None
     if layout is None:
-        layout = _layout(data, off, pads * n)
+        layout = _layout(data, off, pads, n)
         if layout is None:
             return None
         if len(_LAYOUTS) >= _MAX_LAYOUTS:
             _LAYOUTS.clear()
         _LAYOUTS[key] = layout
-        values = layout.reader.unpack_from(data, off)
-    assert values is not None
-    names = layout.names
-    frame_ids = []
-    for p in range(pads):
-        own = names[p * n : (p + 1) * n]
-        if own.count(own[0]) != n:
-            return None
-        try:
-            frame_ids.append(own[0][:-1].decode())
-        except UnicodeDecodeError:
-            return None
-    readings = np.array([values[2::5], values[3::5], values[4::5]]).T.reshape(pads, n, 3)
-    return readings, tuple(frame_ids)
+    if layout.frame_ids is None:
+        return None
+    values = np.frombuffer(data, '<f8', (len(data) - 4) // 8, 4)
+    return values[layout.forces].reshape(pads, n, 3).astype(np.float64, copy=False), layout.frame_ids
 
 
 def _taxels_one_by_one(data: bytes | bytearray | memoryview, off: int, count: int, stamp: int, frame_id: str,
