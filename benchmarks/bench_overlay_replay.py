@@ -17,8 +17,9 @@ recorder writes them). Four ways to process it, each writing a new bag with the 
 The marginal cost per frame is (time for 2N frames - time for N frames) / N, so start-up
 (imports, URDF, first chunk) cancels out. Times are this process's CPU time, in ``--repeats``
 rounds that run all four one after the other (so that load on a shared machine hits all
-alike, in an order rotated from round to round), each after an untimed run of its own (its
-steady state, as in a process of its own); the medians over rounds are printed. The process
+alike; in a balanced order, :data:`ORDERS`), each right after an untimed run of its own (so
+that it is timed in the heap it leaves itself, not in the one the approach before it left);
+the medians over rounds are printed. The process
 keeps freed frame-sized buffers (:func:`vt_overlay.replay_runner.steady_allocator`, as
 ``vt-overlay replay`` does): otherwise page faults add 10-30 % and most of the spread,
 differently for each approach. Targets (issue 4): ours <= 1.5 x copy and <= 0.7 x naive. The
@@ -95,6 +96,9 @@ def make_recording(folder: Path, frames: int) -> None:
 
 
 COMPRESSION = 'zstd'
+#: the order of the four approaches, round by round: a Williams square, so that over four rounds
+#: each approach runs in every position once and right after each of the others once
+ORDERS = ((0, 1, 3, 2), (1, 2, 0, 3), (2, 3, 1, 0), (3, 0, 2, 1))
 
 
 def copy(src: Path, dst: Path) -> None:
@@ -156,7 +160,9 @@ def timed(fn, src: Path, dst: Path) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--frames', type=int, default=150, help='frames of the short recording (the long one has twice as many)')
-    parser.add_argument('--repeats', type=int, default=9, help='rounds; each round runs all four on both recordings (the medians over them are printed)')
+    parser.add_argument('--repeats', type=int, default=8,
+                        help='rounds; each round runs all four on both recordings (the medians over them are printed);'
+                             ' a multiple of 4 balances the order of the approaches')
     parser.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'),
                         help='chunk compression of the recording and of all four outputs (default zstd, as recorded)')
     args = parser.parse_args()
@@ -181,10 +187,10 @@ def main() -> None:
         with Contention() as contention:
             approaches = (copy, floor, ours, naive)
             for r in range(args.repeats):  # interleaved, so that load from other processes hits all four alike
-                for fn in approaches[r % 4 :] + approaches[: r % 4]:  # rotated: each follows each as often
+                for k in ORDERS[r % len(ORDERS)]:
+                    fn = approaches[k]
                     # one untimed run first: an approach timed right after another inherits that one's heap
-                    # (after naive's decoded messages, the next replay ran up to 1 ms a frame slower), while
-                    # vt-overlay replay runs in a process of its own; so each is timed in its own steady state
+                    # (right after naive's decoded messages, a replay ran up to 1 ms a frame slower)
                     timed(fn, short, work / f'{fn.__name__}_warm_{r}')
                     t_long = timed(fn, long, work / f'{fn.__name__}_long_{r}')
                     t_short = timed(fn, short, work / f'{fn.__name__}_short_{r}')

@@ -5,10 +5,12 @@ process scheduled on that core does not slow every approach alike: it evicts the
 an approach made of many small steps (ours) loses more per frame than one bound by full-frame
 memory traffic (the naive ones), so a ratio read on a busy machine is worse than the same code
 on a quiet one. Rather than leave the reader to guess, the script says how often the kernel
-took the core away from it (involuntary context switches, ``getrusage``), how much time the
-hypervisor took from that core (``steal`` in ``/proc/stat``: on a virtual machine the host can
-run something else on the physical core, which no process list shows) and the load average it
-saw, so a run disturbed by other work can be told from a quiet one.
+took the core away from it for another task, a process or a kernel thread (involuntary context
+switches, ``getrusage``), how much time the hypervisor took from that core (``steal`` in
+``/proc/stat``: on a virtual machine the host can run something else on the physical core,
+which no process list shows) and the load average it saw, so a run disturbed by other work can
+be told from a quiet one. Steal lengthens wall-clock timings (the frame benchmark); CPU-time
+ones (replay) see it only as caches gone cold.
 """
 
 from __future__ import annotations

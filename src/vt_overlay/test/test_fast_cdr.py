@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from vt_msgs_py.bag import BagMessage
 from vt_msgs_py.convert import dict_to_joint_state, numpy_to_taxels, stamp_to_ns, taxels_to_numpy
-from vt_msgs_py.errors import ConversionError
+from vt_msgs_py.errors import BagError, ConversionError
 from vt_msgs_py.typestore import deserialize, serialize, typestore
 from vt_overlay.fast_cdr import joint_positions, recorded_joints, recorded_taxels, taxel_frame
 
@@ -185,3 +185,31 @@ def test_taxel_arrays_of_a_known_header_read_their_own_fields() -> None:
     assert sum(a != b for a, b in zip(serialize(lying), serialize(raw), strict=True)) == 1
     with pytest.raises(ConversionError, match=r'outside \[-1, 1\] although normalized is true'):
         taxel_frame(serialize(lying))
+
+
+def test_the_same_taxels_split_into_other_pads_are_read_as_their_own() -> None:
+    """A layout keeps each pad's frame, so it is kept per split into pads: the same taxel bytes
+    declared as one pad of 4 (mixing frames L and R, which the deserializer refuses) after two
+    pads of 2 must not be read with the two pads' frames (found by a property test)."""
+    two = numpy_to_taxels(np.zeros((2, 2, 3)), ['a', 'b'], True, 5, frame_ids=['L', 'R'])
+    one = deserialize(serialize(two), 'vt_msgs/msg/TaxelArray')
+    one.pads, one.taxels_per_pad, one.header.frame_id = ['ab'], 4, 'ffffffff'  # same size, taxels at the same byte
+    assert len(serialize(one)) == len(serialize(two))
+    assert taxel_frame(serialize(two)) == taxels_to_numpy(two)
+    with pytest.raises(ConversionError, match=r"pad 'ab' mixes frames"):
+        taxel_frame(serialize(one))
+    same = numpy_to_taxels(np.zeros((1, 4, 3)), ['ab'], True, 5, frame_ids=['L'])
+    again = deserialize(serialize(same), 'vt_msgs/msg/TaxelArray')
+    again.pads, again.taxels_per_pad = ['a', 'b'], 2  # the other way round: both pads on frame L
+    assert taxel_frame(serialize(same)).frame_ids == ('L',)
+    assert taxel_frame(serialize(again)).frame_ids == ('L', 'L') == taxels_to_numpy(again).frame_ids
+
+
+def test_an_encapsulation_other_than_cdr_little_endian_goes_to_the_deserializer() -> None:
+    """Only the second header byte says the byte order; a first byte other than 0 is an
+    encapsulation rosbags refuses, and the fast readers leave it to it (which raises)."""
+    taxels = serialize(numpy_to_taxels(np.zeros((1, 2, 3)), ['left'], True, 5))
+    joints = serialize(dict_to_joint_state({'joint1': 0.5}, 5))
+    assert taxel_frame(b'\x01' + taxels[1:]) is None and joint_positions(b'\x01' + joints[1:]) is None
+    with pytest.raises(BagError, match='malformed CDR: Invalid or unsupported CDR encapsulation'):
+        recorded_taxels(BagMessage('/vt/taxels', 'vt_msgs/msg/TaxelArray', 0, 0, b'\x01' + taxels[1:]))

@@ -73,3 +73,17 @@ def test_raw_cdr_refuses_what_the_other_cdr_readers_refuse() -> None:
     assert data[28:37] == b'\x05\x00\x00\x00rgb8\x00'
     with pytest.raises(ConversionError, match=r'Image CDR: encoding: string of length 5 does not end in NUL at byte 32'):
         RawImageCdr.parse(data[:36] + b'!' + data[37:])
+
+
+def test_raw_cdr_takes_up_to_three_bytes_of_padding_as_the_deserializer_does() -> None:
+    """Some DDS implementations pad a serialized message to 4 bytes: an odd-sized mono8 frame then
+    ends in 1-3 more bytes, which rosbags accepts; 4 are a size mismatch for both. A first header
+    byte other than 0 is an encapsulation rosbags refuses: left to it."""
+    data = serialize(numpy_to_image(np.arange(9, dtype=np.uint8).reshape(3, 3), 'mono8', 5, 'cam'))
+    for padding in (1, 3):
+        layout = RawImageCdr.parse(data + bytes(padding))
+        assert (layout.pixels(data + bytes(padding)) == np.arange(9).reshape(3, 3)).all()
+        deserialize(data + bytes(padding), 'sensor_msgs/msg/Image')
+    with pytest.raises(ConversionError, match=rf'Image CDR: {len(data) + 4} bytes, but the 9 bytes of data from offset \d+ end at byte {len(data)}'):
+        RawImageCdr.parse(data + bytes(4))
+    assert RawImageCdr.parse(b'\x01' + data[1:]) is None

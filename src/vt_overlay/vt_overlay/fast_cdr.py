@@ -12,8 +12,8 @@ frames every time): after a publisher's first message a JointState skips its nam
 TaxelArray skips its header, has its taxels' frame ids checked in one ``struct`` call and its
 forces gathered from a float64 view of the bytes. :func:`header_stamp_ns` reads only a
 message's header stamp (a taxel sample that is never the nearest one to a frame is never
-decoded). A big-endian payload returns ``None`` (the
-caller decodes it the slow way); truncated or inconsistent bytes raise
+decoded). A payload that is not CDR little-endian (big-endian, or an encapsulation the
+deserializer refuses) returns ``None`` (the caller decodes it the slow way); truncated or inconsistent bytes raise
 :class:`~vt_msgs_py.errors.ConversionError` with the byte offset.
 """
 
@@ -128,11 +128,11 @@ class JointPositions(NamedTuple):
 
 
 def joint_positions(data: bytes | bytearray | memoryview) -> JointPositions | None:
-    """Names, positions and stamp of a CDR ``sensor_msgs/JointState`` (None: big-endian, decode it instead).
+    """Names, positions and stamp of a CDR ``sensor_msgs/JointState`` (None: not CDR little-endian, decode it instead).
 
     :raises ConversionError: truncated or inconsistent bytes, naming the byte offset.
     """
-    if len(data) < 4 or data[1] != 1:
+    if len(data) < 4 or data[0] != 0 or data[1] != 1:  # CDR little-endian only; the deserializer takes the rest
         return None
     r = _Reader(data, 'JointState')
     stamp = r.stamp()
@@ -191,12 +191,12 @@ _THREE_DOUBLES = struct.Struct('<3d')
 
 
 def taxel_frame(data: bytes | bytearray | memoryview) -> TaxelFrame | None:
-    """A CDR ``vt_msgs/TaxelArray`` as a TaxelFrame (None: big-endian, decode it instead).
+    """A CDR ``vt_msgs/TaxelArray`` as a TaxelFrame (None: not CDR little-endian, decode it instead).
 
     :raises ConversionError: truncated or inconsistent bytes (naming the byte offset), or any
         problem :func:`taxels_to_numpy` finds in the values.
     """
-    if len(data) < 4 or data[1] != 1:
+    if len(data) < 4 or data[0] != 0 or data[1] != 1:  # CDR little-endian only; the deserializer takes the rest
         return None
     r = _Reader(data, 'TaxelArray')
     stamp = r.stamp()
@@ -264,8 +264,9 @@ class _TaxelLayout(NamedTuple):
     frame_ids: tuple[str, ...] | None  # per pad; None when a pad's taxels name different frames
 
 
-#: layouts by (first taxel's offset, message size, taxel count), the few a recording has (one, usually)
-_LAYOUTS: dict[tuple[int, int, int], _TaxelLayout] = {}
+#: layouts by (first taxel's offset, message size, pads, taxels per pad), the few a recording has
+#: (one, usually): the split into pads is in the key because each layout keeps its pads' frames
+_LAYOUTS: dict[tuple[int, int, int, int], _TaxelLayout] = {}
 
 
 def _layout(data: bytes | bytearray | memoryview, off: int, pads: int, n: int) -> _TaxelLayout | None:
@@ -307,13 +308,14 @@ def _taxel_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: in
 
     The taxels of one recording are laid out alike from message to message (same frames, so
     same lengths and alignment): their layout is worked out once and kept (by where the
-    sequence starts, the message size and the taxel count). A layout is used only when the
+    sequence starts, the message size, the pad count and the taxels per pad, since the layout
+    keeps each pad's frame). A layout is used only when the
     message has its frame-id lengths and frame ids, read back with one ``struct`` call, so a
     message laid out otherwise gets its own; the forces are then one gather from a float64 view
     of the bytes (no Python float per value). ``None`` when the sequence does not fit the message
     or a pad's taxels name different frames: the taxel-by-taxel reader then names the problem.
     """
-    key = (off, len(data), pads * n)
+    key = (off, len(data), pads, n)
     layout = _LAYOUTS.get(key)
     if layout is not None and layout.check.unpack_from(data, off) != layout.expected:
         layout = None

@@ -124,7 +124,7 @@ class RawImageCdr:
             NUL, a nanosecond field of 1e9 or more: what the other CDR readers refuse too).
         """
         try:
-            if data[1] != 1:  # encapsulation kind: 0x0001 is CDR little-endian
+            if data[0] != 0 or data[1] != 1:  # encapsulation kind: 0x0001 is CDR little-endian
                 return None
             sec, nsec = struct.unpack_from('<iI', data, 4)
             if nsec >= 1_000_000_000:
@@ -139,9 +139,13 @@ class RawImageCdr:
             off += 8
         except (struct.error, IndexError, UnicodeDecodeError) as exc:
             raise ConversionError(f'Image CDR: truncated or corrupt ({len(data)} bytes): {exc}') from None
-        if size != height * step or off + size != len(data):
+        if size != height * step:
             raise ConversionError(
                 f'Image CDR: data is {size} bytes at offset {off} of {len(data)}, expected height x step = {height * step}'
+            )
+        if not 0 <= len(data) - (off + size) <= _MAX_PADDING:
+            raise ConversionError(
+                f'Image CDR: {len(data)} bytes, but the {size} bytes of data from offset {off} end at byte {off + size}'
             )
         if bigendian or encoding not in DRAWABLE:
             return None
@@ -162,6 +166,11 @@ class RawImageCdr:
             strides=(self.step, channels * dtype.itemsize, dtype.itemsize),
         )
         return arr[:, :, 0] if channels == 1 else arr
+
+
+#: a serialized message may end in up to 3 bytes of padding to a 4-byte boundary (some DDS
+#: implementations add it; rosbags' deserializer accepts it too)
+_MAX_PADDING = 3
 
 
 def _string(data: bytes | bytearray | memoryview, at: int, field: str) -> tuple[str, int]:
