@@ -213,3 +213,27 @@ def test_an_encapsulation_other_than_cdr_little_endian_goes_to_the_deserializer(
     assert taxel_frame(b'\x01' + taxels[1:]) is None and joint_positions(b'\x01' + joints[1:]) is None
     with pytest.raises(BagError, match='malformed CDR: Invalid or unsupported CDR encapsulation'):
         recorded_taxels(BagMessage('/vt/taxels', 'vt_msgs/msg/TaxelArray', 0, 0, b'\x01' + taxels[1:]))
+
+
+def test_joint_states_are_checked_to_their_end_as_the_deserializer_checks_them() -> None:
+    """The velocities and efforts are not used, but a message cut or corrupted in them, or with more
+    than 3 bytes after them, is refused as rosbags refuses it (on a kept layout too); 1-3 bytes of
+    padding are taken, and an empty position sequence (a velocity-only publisher) is not aligned."""
+    msg = dict_to_joint_state({'j1': 0.5, 'j2': -1.0}, 7, velocities={'j1': 0.1, 'j2': 0.2}, efforts={'j1': 3.0, 'j2': 4.0})
+    data = serialize(msg)
+    for _ in range(2):  # the second time through the kept layout
+        assert joint_positions(data).positions.tolist() == [0.5, -1.0]
+        assert joint_positions(data + bytes(3)).positions.tolist() == [0.5, -1.0]
+        for bad in (data[:-8], data[:-16], data + bytes(4)):
+            with pytest.raises(ConversionError, match='JointState CDR'):
+                joint_positions(bad)
+    # the velocity count follows the positions: where an empty velocity's count is without them
+    velocity_count = len(serialize(dict_to_joint_state({'j1': 0.5, 'j2': -1.0}, 7))) - 8
+    assert int.from_bytes(data[velocity_count : velocity_count + 4], 'little') == 2
+    corrupt = data[:velocity_count] + (1000).to_bytes(4, 'little') + data[velocity_count + 4 :]
+    with pytest.raises(ConversionError, match=r'sequence of 1000 doubles runs past the end'):
+        joint_positions(corrupt)
+    velocity_only = deserialize(data, 'sensor_msgs/msg/JointState')
+    velocity_only.position = np.zeros(0)
+    got = joint_positions(serialize(velocity_only))
+    assert got.names == ['j1', 'j2'] and got.positions.size == 0

@@ -93,13 +93,29 @@ class _Reader:
         return [self.string() for _ in range(count)]
 
     def doubles(self) -> np.ndarray:
-        count = self.u32()
-        self.align(8)
-        if self.off + 8 * count > len(self.data):
-            raise self.fail(f'sequence of {count} doubles runs past the end')
+        """A float64 sequence (a copy unless the buffer is immutable ``bytes``)."""
+        count = self._double_count()
         out = np.frombuffer(self.data, '<f8', count, self.off)
         self.off += 8 * count
-        return out
+        return out if isinstance(self.data, bytes) else out.copy()
+
+    def skip_doubles(self) -> None:
+        """Step over a float64 sequence, checking that it fits."""
+        count = self._double_count()  # moves the cursor past the count (and the alignment) first
+        self.off += 8 * count
+
+    def _double_count(self) -> int:
+        count = self.u32()
+        if count:  # an empty sequence has no elements to align (rosbags and the DDS serializers agree)
+            self.align(8)
+        if self.off + 8 * count > len(self.data):
+            raise self.fail(f'sequence of {count} doubles runs past the end')
+        return count
+
+    def end(self) -> None:
+        """Refuse bytes after the last field beyond 3 of padding (to 4 bytes; rosbags takes as many)."""
+        if self.off + 3 < len(self.data):
+            raise self.fail(f'{len(self.data) - self.off} bytes after the last field')
 
 
 def header_stamp_ns(data: bytes | bytearray | memoryview, what: str) -> int:
@@ -140,15 +156,23 @@ def joint_positions(data: bytes | bytearray | memoryview) -> JointPositions | No
         for prefix, (names, off) in list(_JOINT_LAYOUTS.items()):  # another thread may add one
             if data.startswith(prefix, 12):
                 r.off = off
-                return JointPositions(list(names), r.doubles(), stamp)
+                return JointPositions(list(names), _positions_to_end(r), stamp)
     r.string()  # header.frame_id
     names = r.strings()
     if not isinstance(data, memoryview):
         if len(_JOINT_LAYOUTS) >= _MAX_LAYOUTS:
             _JOINT_LAYOUTS.clear()
         _JOINT_LAYOUTS[bytes(data[12 : r.off])] = (tuple(names), r.off)
+    return JointPositions(names, _positions_to_end(r), stamp)
+
+
+def _positions_to_end(r: _Reader) -> np.ndarray:
+    """A JointState's positions, after checking that its velocities and efforts fit and end it."""
     positions = r.doubles()
-    return JointPositions(names, positions, stamp)
+    r.skip_doubles()  # velocity
+    r.skip_doubles()  # effort
+    r.end()
+    return positions
 
 
 class _Stamp(NamedTuple):
