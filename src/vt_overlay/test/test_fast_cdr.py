@@ -237,3 +237,14 @@ def test_joint_states_are_checked_to_their_end_as_the_deserializer_checks_them()
     velocity_only.position = np.zeros(0)
     got = joint_positions(serialize(velocity_only))
     assert got.names == ['j1', 'j2'] and got.positions.size == 0
+
+
+def test_taxel_arrays_take_up_to_three_bytes_of_padding_as_the_deserializer_does() -> None:
+    """A TaxelArray without taxels ends on 4 bytes, not 8: a DDS that pads messages may add 1-3,
+    which rosbags accepts; 4 more are a size mismatch for both."""
+    empty = numpy_to_taxels(np.zeros((0, 4, 3)), [], True, 5)
+    data = serialize(empty)
+    for padding in (1, 3):
+        assert taxel_frame(data + bytes(padding)) == taxels_to_numpy(deserialize(data + bytes(padding), 'vt_msgs/msg/TaxelArray'))
+    with pytest.raises(ConversionError, match=r'TaxelArray CDR: \d+ bytes, but the taxels end at byte \d+'):
+        taxel_frame(data + bytes(4))

@@ -3,18 +3,18 @@
 Replay reads every JointState (arm and gripper, 100 Hz each with ``report_type:=dev``) and one
 TaxelArray per camera frame. rosbags' generic deserializer builds a dataclass per nested message:
 about 16 us for a JointState and 130 us for a TaxelArray of 2 x 9 WrenchStamped, more than the
-overlay itself costs per frame. These readers walk the little-endian CDR layout (alignment
-relative to the end of the 4-byte encapsulation header, as rosbag2 stores it) and hand the
+overlay itself costs per frame. These readers walk the little-endian CDR layout with
+:class:`~vt_overlay.cdr_reader.CdrReader` (the raw Image reader uses it too) and hand the
 values to the same checks as a decoded message gets (:func:`vt_msgs_py.convert.checked_taxel_frame`,
 :meth:`~vt_overlay.joint_tracker.JointTracker.update`), so every check on the values stays in
 one place. Both keep the layouts they meet (a recording's publishers send the same names and
-frames every time): after a publisher's first message a JointState skips its names, and a
-TaxelArray skips its header, has its taxels' frame ids checked in one ``struct`` call and its
+frames every time; :class:`~vt_overlay.cdr_reader.HeaderCache`): after a publisher's first
+message a JointState skips its names, and a TaxelArray skips its header, has its taxels' frame ids checked in one ``struct`` call and its
 forces gathered from a float64 view of the bytes. :func:`header_stamp_ns` reads only a
 message's header stamp (a taxel sample that is never the nearest one to a frame is never
 decoded). A payload that is not CDR little-endian (big-endian, or an encapsulation the
-deserializer refuses) returns ``None`` (the caller decodes it the slow way); truncated or inconsistent bytes raise
-:class:`~vt_msgs_py.errors.ConversionError` with the byte offset.
+deserializer refuses) returns ``None`` (the caller decodes it the slow way); truncated or
+inconsistent bytes raise :class:`~vt_msgs_py.errors.ConversionError` with the byte offset.
 """
 
 from __future__ import annotations
@@ -26,96 +26,16 @@ import numpy as np
 
 from vt_msgs_py.convert import TaxelFrame, checked_taxel_frame, stamp_to_ns, taxels_to_numpy
 from vt_msgs_py.errors import ConversionError
+from vt_overlay.cdr_reader import MAX_PADDING, MAX_STRING, CdrReader, HeaderCache
 
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 _STAMP_BE = struct.Struct('>iI')
-#: a JointState name or a pad name longer than this is a corrupt length field, not a name.
-MAX_STRING = 1 << 16
 #: layouts kept per message type (a recording has one or two publishers of each)
 _MAX_LAYOUTS = 16
-#: JointState layouts: the bytes from the frame id's length to the last name (a publisher sends the
-#: same ones every time; length-prefixed, so they fix where the positions start) -> the names and
-#: the offset of the positions' count. A message starting with such bytes skips the strings.
-_JOINT_LAYOUTS: dict[bytes, tuple[tuple[str, ...], int]] = {}
-
-
-class _Reader:
-    """A cursor over one CDR payload; offsets are of the whole buffer (4-byte header included)."""
-
-    __slots__ = ('data', 'off', 'what')
-
-    def __init__(self, data: bytes | bytearray | memoryview, what: str) -> None:
-        self.data, self.off, self.what = data, 4, what
-
-    def fail(self, problem: str) -> ConversionError:
-        return ConversionError(f'{self.what} CDR: {problem} at byte {self.off} of {len(self.data)}')
-
-    def align(self, size: int) -> None:
-        self.off = 4 + ((self.off - 4 + size - 1) & ~(size - 1))
-
-    def u32(self) -> int:
-        self.align(4)
-        if self.off + 4 > len(self.data):
-            raise self.fail('truncated')
-        value = _U32.unpack_from(self.data, self.off)[0]
-        self.off += 4
-        return value
-
-    def stamp(self) -> int:
-        self.align(4)
-        if self.off + 8 > len(self.data):
-            raise self.fail('truncated')
-        sec, nsec = _STAMP.unpack_from(self.data, self.off)
-        if nsec >= 1_000_000_000:
-            self.off += 4
-            raise self.fail(f'header.stamp.nanosec {nsec} is outside [0, 999999999]')
-        self.off += 8
-        return sec * 1_000_000_000 + nsec
-
-    def string(self) -> str:
-        n = self.u32()
-        if n == 0 or n > MAX_STRING or self.off + n > len(self.data):
-            raise self.fail(f'bad string length {n}')
-        if self.data[self.off + n - 1] != 0:
-            raise self.fail(f'string of length {n} does not end in NUL')
-        raw = bytes(self.data[self.off : self.off + n - 1])
-        self.off += n
-        try:
-            return raw.decode()
-        except UnicodeDecodeError:
-            raise self.fail('string is not UTF-8') from None
-
-    def strings(self) -> list[str]:
-        count = self.u32()
-        if count > len(self.data):
-            raise self.fail(f'bad sequence length {count}')
-        return [self.string() for _ in range(count)]
-
-    def doubles(self) -> np.ndarray:
-        """A float64 sequence (a copy unless the buffer is immutable ``bytes``)."""
-        count = self._double_count()
-        out = np.frombuffer(self.data, '<f8', count, self.off)
-        self.off += 8 * count
-        return out if isinstance(self.data, bytes) else out.copy()
-
-    def skip_doubles(self) -> None:
-        """Step over a float64 sequence, checking that it fits."""
-        count = self._double_count()  # moves the cursor past the count (and the alignment) first
-        self.off += 8 * count
-
-    def _double_count(self) -> int:
-        count = self.u32()
-        if count:  # an empty sequence has no elements to align (rosbags and the DDS serializers agree)
-            self.align(8)
-        if self.off + 8 * count > len(self.data):
-            raise self.fail(f'sequence of {count} doubles runs past the end')
-        return count
-
-    def end(self) -> None:
-        """Refuse bytes after the last field beyond 3 of padding (to 4 bytes; rosbags takes as many)."""
-        if self.off + 3 < len(self.data):
-            raise self.fail(f'{len(self.data) - self.off} bytes after the last field')
+#: JointState names by the bytes from the frame id's length to the last name (a publisher sends the
+#: same ones every time; length-prefixed, so they fix where the positions start)
+_JOINT_NAMES: HeaderCache[tuple[str, ...]] = HeaderCache(_MAX_LAYOUTS)
 
 
 def header_stamp_ns(data: bytes | bytearray | memoryview, what: str) -> int:
@@ -150,23 +70,19 @@ def joint_positions(data: bytes | bytearray | memoryview) -> JointPositions | No
     """
     if len(data) < 4 or data[0] != 0 or data[1] != 1:  # CDR little-endian only; the deserializer takes the rest
         return None
-    r = _Reader(data, 'JointState')
+    r = CdrReader(data, 'JointState')
     stamp = r.stamp()
-    if not isinstance(data, memoryview):
-        for prefix, (names, off) in list(_JOINT_LAYOUTS.items()):  # another thread may add one
-            if data.startswith(prefix, 12):
-                r.off = off
-                return JointPositions(list(names), _positions_to_end(r), stamp)
+    known = _JOINT_NAMES.find(data)
+    if known is not None:
+        names, r.off = known
+        return JointPositions(list(names), _positions_to_end(r), stamp)
     r.string()  # header.frame_id
     names = r.strings()
-    if not isinstance(data, memoryview):
-        if len(_JOINT_LAYOUTS) >= _MAX_LAYOUTS:
-            _JOINT_LAYOUTS.clear()
-        _JOINT_LAYOUTS[bytes(data[12 : r.off])] = (tuple(names), r.off)
+    _JOINT_NAMES.keep(data, r.off, tuple(names))
     return JointPositions(names, _positions_to_end(r), stamp)
 
 
-def _positions_to_end(r: _Reader) -> np.ndarray:
+def _positions_to_end(r: CdrReader) -> np.ndarray:
     """A JointState's positions, after checking that its velocities and efforts fit and end it."""
     positions = r.doubles()
     r.skip_doubles()  # velocity
@@ -222,10 +138,9 @@ def taxel_frame(data: bytes | bytearray | memoryview) -> TaxelFrame | None:
     """
     if len(data) < 4 or data[0] != 0 or data[1] != 1:  # CDR little-endian only; the deserializer takes the rest
         return None
-    r = _Reader(data, 'TaxelArray')
+    r = CdrReader(data, 'TaxelArray')
     stamp = r.stamp()
-    header = _taxel_header(r, data)
-    frame_id, pads, n, normalized, count = header
+    frame_id, pads, n, normalized, count = _taxel_header(r, data)
     if n and pads and count == len(pads) * n:
         runs = _taxel_runs(data, r.off, len(pads), n)
         if runs is not None:
@@ -244,33 +159,26 @@ class _TaxelHeader(NamedTuple):
     count: int  # taxels in the sequence
 
 
-#: TaxelArray headers: the bytes from the frame id's length to the taxel count (a driver sends the
-#: same ones every time) -> the fields and the offset of the first taxel.
-_TAXEL_HEADERS: dict[bytes, tuple[_TaxelHeader, int]] = {}
+#: TaxelArray headers by the bytes from the frame id's length to the taxel count (a driver sends
+#: the same ones every time)
+_TAXEL_HEADERS: HeaderCache[_TaxelHeader] = HeaderCache(_MAX_LAYOUTS)
 
 
-def _taxel_header(r: _Reader, data: bytes | bytearray | memoryview) -> _TaxelHeader:
+def _taxel_header(r: CdrReader, data: bytes | bytearray | memoryview) -> _TaxelHeader:
     """The fields after the stamp, ``r`` left at the first taxel; a header met before is not parsed again."""
-    if not isinstance(data, memoryview):
-        for prefix, (known, off) in list(_TAXEL_HEADERS.items()):  # another thread may add one
-            if data.startswith(prefix, 12):
-                r.off = off
-                return known
+    known = _TAXEL_HEADERS.find(data)
+    if known is not None:
+        header, r.off = known
+        return header
     frame_id = r.string()
     pads = r.strings()
     n = r.u32()
-    if r.off >= len(data):
-        raise r.fail('truncated')
-    normalized = bool(data[r.off])
-    r.off += 1
+    normalized = bool(r.u8())
     count = r.u32()
     if count > len(data):
         raise r.fail(f'bad sequence length {count}')
     header = _TaxelHeader(frame_id, tuple(pads), n, normalized, count)
-    if not isinstance(data, memoryview):
-        if len(_TAXEL_HEADERS) >= _MAX_LAYOUTS:
-            _TAXEL_HEADERS.clear()
-        _TAXEL_HEADERS[bytes(data[12 : r.off])] = (header, r.off)
+    _TAXEL_HEADERS.keep(data, r.off, header)
     return header
 
 
@@ -311,20 +219,25 @@ def _layout(data: bytes | bytearray | memoryview, off: int, pads: int, n: int) -
         forces += [(force - 4) // 8 + k for k in range(3)]
         cursor, end = off + 12 + length, force + 48  # the stamp, force and torque (zero by contract) are not checked
         off = 4 + ((end - 4 + 3) & ~3)
-    if end != size:
+    if not 0 <= size - end <= MAX_PADDING:
         return None
-    frame_ids: list[str] | None = []
+    return _TaxelLayout(struct.Struct(''.join(fmt)), tuple(expected), np.array(forces, dtype=np.intp),
+                        _pad_frames(names, pads, n))
+
+
+def _pad_frames(names: list[bytes], pads: int, n: int) -> tuple[str, ...] | None:
+    """Each pad's frame from its taxels' frame ids (with their NUL); None when a pad's taxels name
+    different frames or a name is not UTF-8 (the taxel-by-taxel reader then says which)."""
+    frames = []
     for p in range(pads):
         own = names[p * n : (p + 1) * n]
+        if own.count(own[0]) != n:
+            return None
         try:
-            if own.count(own[0]) != n:
-                raise ValueError('a pad whose taxels name different frames')
-            frame_ids.append(own[0][:-1].decode())
-        except (ValueError, UnicodeDecodeError):
-            frame_ids = None
-            break
-    return _TaxelLayout(struct.Struct(''.join(fmt)), tuple(expected), np.array(forces, dtype=np.intp),
-                        tuple(frame_ids) if frame_ids is not None else None)
+            frames.append(own[0][:-1].decode())
+        except UnicodeDecodeError:
+            return None
+    return tuple(frames)
 
 
 def _taxel_runs(data: bytes | bytearray | memoryview, off: int, pads: int, n: int) -> tuple[np.ndarray, tuple[str, ...]] | None:
@@ -382,7 +295,7 @@ def _taxels_one_by_one(data: bytes | bytearray | memoryview, off: int, count: in
             taxels.append(_Taxel(header, _Wrench(_Vector(fx, fy, fz))))
     except (struct.error, UnicodeDecodeError, IndexError) as exc:
         raise ConversionError(f'TaxelArray CDR: truncated or corrupt WrenchStamped at byte {off} of {size}: {exc}') from None
-    if end != size:
+    if not 0 <= size - end <= MAX_PADDING:  # 1-3 bytes of padding are taken, as rosbags takes them
         raise ConversionError(f'TaxelArray CDR: {size} bytes, but the taxels end at byte {end}')
     msg = _TaxelArray(_Header(_Stamp(stamp // 1_000_000_000, stamp % 1_000_000_000), frame_id), pads, n, normalized, taxels)
     return taxels_to_numpy(msg)

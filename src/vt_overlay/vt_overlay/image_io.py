@@ -10,7 +10,6 @@ besides the drawing (:class:`RawImageCdr`).
 from __future__ import annotations
 
 import dataclasses
-import struct
 from typing import Any
 
 import cv2
@@ -28,6 +27,7 @@ from vt_msgs_py.convert import (
 from vt_msgs_py.errors import ConversionError
 from vt_msgs_py.typestore import msg_class
 from vt_overlay.canvas import DRAWABLE
+from vt_overlay.cdr_reader import MAX_PADDING, CdrReader
 
 # decoded compressed payloads are BGR (or mono); these are re-encoded in their source encoding
 _FROM_BGR = {'rgb8': cv2.COLOR_BGR2RGB, 'rgba8': cv2.COLOR_BGR2RGBA, 'bgra8': cv2.COLOR_BGR2BGRA}
@@ -101,9 +101,6 @@ def image_message(pixels: np.ndarray, encoding: str, stamp_ns: int, frame_id: st
     )
 
 
-_U32 = struct.Struct('<I')
-
-
 @dataclasses.dataclass(frozen=True)
 class RawImageCdr:
     """Where the pixels sit in a little-endian CDR ``sensor_msgs/Image`` (as rosbag2 stores it)."""
@@ -123,27 +120,23 @@ class RawImageCdr:
         :raises ConversionError: the bytes are truncated or inconsistent (a string without its
             NUL, a nanosecond field of 1e9 or more: what the other CDR readers refuse too).
         """
-        try:
-            if data[0] != 0 or data[1] != 1:  # encapsulation kind: 0x0001 is CDR little-endian
-                return None
-            sec, nsec = struct.unpack_from('<iI', data, 4)
-            if nsec >= 1_000_000_000:
-                raise ConversionError(f'Image CDR: header.stamp.nanosec {nsec} is outside [0, 999999999] at byte 8')
-            frame_id, end = _string(data, 12, 'header.frame_id')
-            off = _align(end)
-            height, width = struct.unpack_from('<II', data, off)
-            encoding, off = _string(data, off + 8, 'encoding')
-            bigendian = data[off]
-            off = _align(off + 1)
-            step, size = struct.unpack_from('<II', data, off)
-            off += 8
-        except (struct.error, IndexError, UnicodeDecodeError) as exc:
-            raise ConversionError(f'Image CDR: truncated or corrupt ({len(data)} bytes): {exc}') from None
+        if len(data) < 4:
+            raise ConversionError(f'Image CDR: truncated: {len(data)} bytes')
+        if data[0] != 0 or data[1] != 1:  # encapsulation kind: 0x0001 is CDR little-endian
+            return None
+        r = CdrReader(data, 'Image')
+        stamp_ns = r.stamp()
+        frame_id = r.string('header.frame_id')
+        height, width = r.u32(), r.u32()
+        encoding = r.string('encoding')
+        bigendian = r.u8()
+        step, size = r.u32(), r.u32()
+        off = r.off
         if size != height * step:
             raise ConversionError(
                 f'Image CDR: data is {size} bytes at offset {off} of {len(data)}, expected height x step = {height * step}'
             )
-        if not 0 <= len(data) - (off + size) <= _MAX_PADDING:
+        if not 0 <= len(data) - (off + size) <= MAX_PADDING:
             raise ConversionError(
                 f'Image CDR: {len(data)} bytes, but the {size} bytes of data from offset {off} end at byte {off + size}'
             )
@@ -152,7 +145,7 @@ class RawImageCdr:
         channels, dtype = IMAGE_ENCODINGS[encoding]
         if step < width * channels * dtype.itemsize:
             raise ConversionError(f'Image CDR: step {step} is shorter than a row of {width} pixels ({encoding})')
-        return cls(sec * 1_000_000_000 + nsec, frame_id, height, width, encoding, step, off)
+        return cls(stamp_ns, frame_id, height, width, encoding, step, off)
 
     def pixels(self, buffer: bytes | bytearray) -> np.ndarray:
         """A (H, W[, C]) view of the pixels inside ``buffer``: writable in a bytearray copy of the
@@ -167,26 +160,3 @@ class RawImageCdr:
         )
         return arr[:, :, 0] if channels == 1 else arr
 
-
-#: a serialized message may end in up to 3 bytes of padding to a 4-byte boundary (some DDS
-#: implementations add it; rosbags' deserializer accepts it too)
-_MAX_PADDING = 3
-
-
-def _string(data: bytes | bytearray | memoryview, at: int, field: str) -> tuple[str, int]:
-    """The CDR string whose length field is at byte ``at``, and the offset after it (unaligned).
-
-    :raises ConversionError: a length of 0 or past the end, or no NUL at the end of the string.
-    """
-    n = _U32.unpack_from(data, at)[0]
-    start = at + 4
-    if n == 0 or start + n > len(data):
-        raise ConversionError(f'Image CDR: {field}: bad string length {n} at byte {at} of {len(data)}')
-    if data[start + n - 1] != 0:
-        raise ConversionError(f'Image CDR: {field}: string of length {n} does not end in NUL at byte {start}')
-    return bytes(data[start : start + n - 1]).decode(), start + n
-
-
-def _align(offset: int) -> int:
-    """CDR aligns 4-byte fields relative to the end of the 4-byte encapsulation header."""
-    return 4 + ((offset - 4 + 3) & ~3)
