@@ -10,7 +10,7 @@ frames (each in its steady state; load on a shared machine drifts over both alik
 own engine over the same input sequence.
 
 Targets (issue 4): 640x480 median <= 250 us and <= 0.4 x naive; 224x224 median <= 150 us.
-Each result line is followed by how often other processes took the core during it
+Each result line is followed by how often other tasks took the core during it
 (:mod:`contention`): the ratio reads worse on a busy machine.
 
     .venv/bin/python benchmarks/bench_overlay_frame.py [--frames 3000]

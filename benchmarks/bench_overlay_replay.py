@@ -19,12 +19,11 @@ The marginal cost per frame is (time for 2N frames - time for N frames) / N, so 
 rounds that run all four one after the other (so that load on a shared machine hits all
 alike; in a balanced order, :data:`ORDERS`), each right after an untimed run of its own (so
 that it is timed in the heap it leaves itself, not in the one the approach before it left);
-the medians over rounds are printed. The process
-keeps freed frame-sized buffers (:func:`vt_overlay.replay_runner.steady_allocator`, as
-``vt-overlay replay`` does): otherwise page faults add 10-30 % and most of the spread,
-differently for each approach. Targets (issue 4): ours <= 1.5 x copy and <= 0.7 x naive. The
-last line says how often other processes took the core during the rounds (:mod:`contention`):
-the ratios read worse on a busy machine.
+the medians over rounds are printed. The process keeps freed frame-sized buffers
+(:func:`vt_overlay.replay_runner.steady_allocator`, as ``vt-overlay replay`` does): otherwise
+page faults add 10-30 % and most of the spread, differently for each approach. Targets
+(issue 4): ours <= 1.5 x copy and <= 0.7 x naive. The last line says how often other tasks
+took the core during the rounds (:mod:`contention`): the ratios read worse on a busy machine.
 
     .venv/bin/python benchmarks/bench_overlay_replay.py [--frames 150]
 """
