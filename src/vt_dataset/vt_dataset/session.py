@@ -21,6 +21,7 @@ from typing import Any
 
 from vt_dataset.recorder import EpisodeRecorder
 from vt_msgs_py.errors import ConfigError
+from vt_runtime.callback_failures import CallbackFailures
 from vt_runtime.graph import Graph
 from vt_runtime.graph_start import prepare_graph
 from vt_runtime.player import Player
@@ -62,7 +63,8 @@ class SessionResult:
     realtime: bool
     episodes: list[Path]
     counts: list[int]
-    callback_errors: list[tuple[str, BaseException]]
+    #: every callback failure of the session, counted (the first few kept whole)
+    callback_errors: CallbackFailures
     interrupted: bool = False
     #: the reason a node gave when it ended the session (``NodeContext.request_shutdown``)
     ended_by: str | None = None
@@ -153,4 +155,4 @@ class Session:
                 self.recorder.stop()
             executor.shutdown()
         return SessionResult(self.graph, self.realtime, list(self.recorder.episodes), list(self.recorder.counts),
-                             list(executor.callback_errors), interrupted, ended_by, list(self.recorder.losses))
+                             executor.callback_errors, interrupted, ended_by, list(self.recorder.losses))

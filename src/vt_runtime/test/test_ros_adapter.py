@@ -415,3 +415,37 @@ def test_raw_subscription_gets_the_cdr_bytes_and_discovery_lists_topics(ros: Sim
     back = deserialize(data, 'sensor_msgs/msg/JointState')
     assert back.name == ['joint1', 'drive_joint'] and list(back.position) == [0.25, 0.5]
     assert back.header.stamp.nanosec == 42
+
+
+def test_failures_are_throttled_per_callback_and_logged_first_with_the_traceback(ros: SimpleNamespace) -> None:
+    from std_msgs.msg import String
+
+    node = ros.rclpy.node.Node('fragile')
+    ctx = ros.adapter.RclpyContext(node)
+    seen: list[str] = []
+
+    def image_callback(msg: Any) -> None:
+        seen.append(msg.data)
+        raise ValueError('malformed image')
+
+    def taxel_callback(msg: Any) -> None:
+        seen.append(msg.data)
+        raise KeyError('pad')
+
+    ctx.create_subscription('std_msgs/msg/String', '/image', image_callback, SENSOR_DATA)
+    ctx.create_subscription('std_msgs/msg/String', '/taxels', taxel_callback, SENSOR_DATA)
+    images = node.create_publisher(String, '/image', 10)
+    taxels = node.create_publisher(String, '/taxels', 10)
+    for k in range(5):
+        images.publish(String(data=f'i{k}'))
+    taxels.publish(String(data='t'))
+    _spin(ros, node, until=lambda: len(seen) == 6)
+    assert ctx.callback_errors.total == 6
+    assert ctx.callback_errors.counts == {'subscription /image': 5, 'subscription /taxels': 1}
+    errors = [text for severity, text in node.get_logger().records if severity == 'ERROR']
+    # one line each: the taxel callback's failure is not hidden behind the image callback's
+    assert len(errors) == 2
+    image_line = next(text for text in errors if 'malformed image' in text)
+    assert image_line.startswith('subscription /image failed: ValueError: malformed image\nTraceback')
+    assert 'in image_callback' in image_line
+    assert any(text.startswith("subscription /taxels failed: KeyError: 'pad'") for text in errors)

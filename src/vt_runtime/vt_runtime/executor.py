@@ -17,8 +17,9 @@ an hour of timer periods or bag messages at once. Steps are counted in
 Every message is delivered in stamp order (its publish time on this clock), FIFO within one
 stamp, to every subscription whose resolved topic matches; messages are passed by reference,
 as ROS intra-process delivery does, so subscribers must not mutate them. Callbacks run on the
-thread that spins. A callback that raises is logged, counted in :attr:`Executor.callback_errors`
-and does not stop the graph.
+thread that spins. A callback that raises is counted in :attr:`Executor.callback_errors` and
+logged (:mod:`vt_runtime.callback_failures`: a callback failing on every message neither grows
+memory nor floods the log), and does not stop the graph.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import time
 from collections.abc import Callable, Coroutine, Iterable
 from typing import Any
 
+from vt_runtime.callback_failures import CallbackFailures
 from vt_runtime.context import QoS
 from vt_runtime.inprocess_context import InProcessContext, TopicBus
 
@@ -78,7 +80,8 @@ class Executor:
         self.bus = TopicBus(self)
         #: Resolved service name -> server, shared by every context of this executor.
         self.bus_services: dict[str, Any] = {}
-        self.callback_errors: list[tuple[str, BaseException]] = []
+        #: every callback failure, counted; the first few kept whole
+        self.callback_errors = CallbackFailures()
 
     # --- clock -------------------------------------------------------------------------------
     def now_ns(self) -> int:
@@ -213,7 +216,7 @@ class Executor:
         try:
             result = callback(*args)
         except Exception as exc:  # noqa: BLE001 - one failing callback must not stop the graph
-            self._record_error(label, exc)
+            self.record_error(label, exc)
             return None
         if inspect.iscoroutine(result):
             self._step_task(label, result)
@@ -229,14 +232,16 @@ class Executor:
         except StopIteration:
             return
         except Exception as exc:  # noqa: BLE001
-            self._record_error(label, exc)
+            self.record_error(label, exc)
             return
         with self._cond:
             self._tasks.append(coroutine)
 
-    def _record_error(self, label: str, exc: BaseException) -> None:
-        self.callback_errors.append((label, exc))
-        _LOG.error('callback %s failed: %s: %s', label, type(exc).__name__, exc, exc_info=exc)
+    def record_error(self, label: str, exc: BaseException) -> None:
+        """Count a failed callback and log it (the first of its label with the traceback, then throttled)."""
+        line = self.callback_errors.add(label, exc)
+        if line is not None:
+            _LOG.error('callback %s', line.text, exc_info=exc if line.first else None)
 
     def _poll_tasks(self) -> bool:
         with self._cond:
@@ -361,7 +366,7 @@ class Executor:
                 try:
                     stop()
                 except Exception as exc:  # noqa: BLE001 - shut the others down regardless
-                    self._record_error(f'{type(node).__name__}.shutdown', exc)
+                    self.record_error(f'{type(node).__name__}.shutdown', exc)
         for ctx in self._contexts:
             ctx.destroy()
         self._nodes.clear()

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import collections
 import itertools
-import logging
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -32,7 +31,6 @@ from vt_runtime.params import check_value
 if TYPE_CHECKING:
     from vt_runtime.executor import Executor
 
-_LOG = logging.getLogger('vt.executor')
 
 
 class _Subscription:
@@ -132,8 +130,7 @@ class _Service:
         try:
             result = self.callback(request, response)
         except Exception as exc:  # noqa: BLE001 - reported to the caller, as rclpy would log it
-            executor.callback_errors.append((f'service {self.srv_name}', exc))
-            _LOG.error('service %s failed: %s', self.srv_name, exc, exc_info=exc)
+            executor.record_error(f'service {self.srv_name}', exc)
             future.set_exception(exc)
             return
         if hasattr(result, 'send') and hasattr(result, '__await__'):

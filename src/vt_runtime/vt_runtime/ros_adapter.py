@@ -9,8 +9,10 @@ Written against ROS 2 Jazzy's rclpy (``rclpy/rclpy/node.py``, ``qos.py``, ``para
 * QoS: SENSOR_DATA / RELIABLE / LATCHED map onto ``QoSProfile`` (keep-last ``depth``);
 * parameters are declared with an ``rcl_interfaces/ParameterDescriptor`` (rclpy itself then
   refuses read-only and out-of-range sets); ``choices`` are enforced by an on-set callback;
-* a failing callback is logged (throttled) and counted instead of ending ``spin`` — the same
-  contract as the in-process executor, so a replayed graph and the robot graph behave alike.
+* a failing callback is counted and logged instead of ending ``spin`` (the first failure of each
+  callback with its traceback, then throttled per callback: :mod:`vt_runtime.callback_failures`)
+  — the same contract as the in-process executor, so a replayed graph and the robot graph
+  behave alike.
 
 This is the only module that imports rclpy. It is exercised here only against a test double
 of rclpy's API (``test/rclpy_double``), never against a live ROS graph.
@@ -22,6 +24,7 @@ import array
 import collections
 import inspect
 import sys
+import traceback
 from collections.abc import Callable
 from typing import Any
 
@@ -35,6 +38,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.utilities import remove_ros_args
 
 from vt_msgs_py.errors import ConfigError, VtError
+from vt_runtime.callback_failures import CallbackFailures
 from vt_runtime.context import (
     Durability,
     Parameter,
@@ -44,8 +48,6 @@ from vt_runtime.context import (
 )
 from vt_runtime.context import SetParametersResult as VtSetParametersResult
 from vt_runtime.rclpy_messages import import_type, to_rclpy
-
-_ERROR_LOG_PERIOD_S = 5.0
 
 
 def to_qos_profile(qos: QoS) -> QoSProfile:
@@ -134,7 +136,8 @@ class RclpyContext:
         self._choices: dict[str, tuple[str, ...]] = {}
         self._queue: collections.deque[Callable[[], Any]] = collections.deque()
         self._guard = node.create_guard_condition(self._drain)
-        self.callback_errors: list[tuple[str, BaseException]] = []
+        #: every callback failure, counted; the first few kept whole
+        self.callback_errors = CallbackFailures()
         node.add_on_set_parameters_callback(self._check_choices)
 
     # --- identity, clock, logger ---------------------------------------------------------------
@@ -217,9 +220,14 @@ class RclpyContext:
         return run
 
     def _record(self, label: str, exc: BaseException) -> None:
-        self.callback_errors.append((label, exc))
-        self._node.get_logger().error(f'{label} failed: {type(exc).__name__}: {exc}',
-                                      throttle_duration_sec=_ERROR_LOG_PERIOD_S)
+        # throttled here, per callback: rclpy's throttle_duration_sec is per call site, so one
+        # failing callback would hide every other one's failures
+        line = self.callback_errors.add(label, exc)
+        if line is not None:
+            text = line.text
+            if line.first:
+                text += '\n' + ''.join(traceback.format_exception(exc)).rstrip()
+            self._node.get_logger().error(text)
 
     # --- topics ----------------------------------------------------------------------------------
     def create_publisher(self, msg_type: str, topic: str, qos: QoS) -> _Publisher:

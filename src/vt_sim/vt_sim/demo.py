@@ -116,8 +116,8 @@ def run_demo(graph_path: Path, out: Path, timeout_s: float, extra_params: tuple[
     first = f'{episode.first_contact_s:.1f} s' if episode.first_contact_s is not None else 'never'
     emit(f'  first contact at {first}; peak normalized |z| {episode.peak_contact:.2f}; object up to '
          f'{episode.max_height_m * 100:.1f} cm; episode {episode.duration_s:.1f} s')
-    for label, exc in result.callback_errors[:5]:
-        emit(f'  callback failed: {label}: {type(exc).__name__}: {exc}')
+    for line in result.callback_errors.summary(limit=5):
+        emit(f'  {line}')
     count = result.recorder.message_count if result.recorder is not None else 0
     emit(f'recording: {recording} ({count} messages, every topic)')
     emit(f'video:     {video} ({frames} frames of {camera.overlay_topic})' if frames

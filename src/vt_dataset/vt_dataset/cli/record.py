@@ -83,6 +83,6 @@ def run(args: argparse.Namespace) -> int:
     result = session.run()
     for folder, count, lost in zip(result.episodes, result.counts, result.losses, strict=True):
         sys.stdout.write(f'{folder}\t{count} messages' + (f'\t{lost} LOST (see the log)' if lost else '') + '\n')
-    for label, exc in result.callback_errors[:10]:
-        _LOG.error('callback %s failed: %s: %s', label, type(exc).__name__, exc)
+    for line in result.callback_errors.summary():
+        _LOG.error('%s', line)
     return 1 if result.callback_errors or any(result.losses) else 0

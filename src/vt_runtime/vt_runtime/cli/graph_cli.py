@@ -90,10 +90,7 @@ def summarize(result: RunResult) -> str:
         lines.append(f'  recorded {rec.message_count} messages to {rec.folder}'
                      + (f'; FAILED: {rec.dropped} dropped, {rec.errors} recording error(s) (see the log)'
                         if rec.dropped or rec.errors else ''))
-    for label, exc in result.callback_errors[:10]:
-        lines.append(f'  FAILED {label}: {type(exc).__name__}: {exc}')
-    if len(result.callback_errors) > 10:
-        lines.append(f'  ... and {len(result.callback_errors) - 10} more callback failures')
+    lines += [f'  {line}' for line in result.callback_errors.summary()]
     return '\n'.join(lines) + '\n'
 
 

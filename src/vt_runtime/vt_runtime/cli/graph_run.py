@@ -21,6 +21,7 @@ from typing import Any
 from tqdm import tqdm
 
 from vt_msgs_py.errors import ConfigError, VtError
+from vt_runtime.callback_failures import CallbackFailures
 from vt_runtime.executor import Executor
 from vt_runtime.graph import Graph
 from vt_runtime.graph_start import prepare_graph
@@ -63,7 +64,8 @@ class RunResult:
     realtime: bool
     nodes: dict[str, Any]
     delivered: dict[str, int]
-    callback_errors: list[tuple[str, BaseException]]
+    #: every callback failure of the run, counted (the first few kept whole)
+    callback_errors: CallbackFailures
     start_ns: int
     end_ns: int
     wall_s: float
@@ -123,7 +125,7 @@ def run_graph(config: RunConfig) -> RunResult:
             recorder.finish()
     return RunResult(
         graph=graph, realtime=realtime, nodes=nodes, delivered=dict(executor.bus.delivered),
-        callback_errors=list(executor.callback_errors), start_ns=start_ns, end_ns=end_ns,
+        callback_errors=executor.callback_errors, start_ns=start_ns, end_ns=end_ns,
         wall_s=time.monotonic() - wall_start, interrupted=interrupted, ended_by=ended_by, player=player,
         recorder=recorder,
     )
