@@ -4,7 +4,7 @@ Both executors (the in-process one and the rclpy adapter's) keep spinning when a
 raises. A node whose callback fails on every message -- a malformed stream, a bug hit at 30 Hz
 -- then fails for hours, and what is kept of each failure must not grow with the run: an
 exception holds its traceback, and the traceback every local of the failed call (an image, a
-message). A list of them ran a robot PC out of memory at the frame rate. So this keeps the
+message). A list of them grows by a frame-sized allocation per failure at the frame rate. So this keeps the
 count per label, the first :data:`KEEP` failures whole (for the run's summary), and tells the
 caller what to log: the first failure of each label with its traceback, then at most one line
 per label every :data:`LOG_PERIOD_S`, saying how many went unlogged in between.
