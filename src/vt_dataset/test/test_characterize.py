@@ -7,17 +7,25 @@ import numpy as np
 import pytest
 
 from vt_dataset.characterize import from_force_topic, from_trials, monotonicity, plot_levels
+from vt_dataset.errors import TableError
 from vt_dataset.plot import nice_ticks
 from vt_msgs_py.bag import BagWriter
-from vt_msgs_py.convert import make_header, numpy_to_taxels
+from vt_msgs_py.convert import dict_to_joint_state, make_header, numpy_to_taxels
 from vt_msgs_py.typestore import new_message
 
 T0 = 1_000_000_000_000
 
 
-def write_probe(path: Path, levels: list[tuple[float, float]], with_force: bool = False) -> Path:
-    """1 s per level at 50 Hz: 9 taxels of the left pad read z = a (+ an offset of 5 on the right pad)."""
+def write_probe(path: Path, levels: list[tuple[float, float]], with_force: bool = False, lead_s: float = 0.0) -> Path:
+    """1 s per level at 50 Hz: 9 taxels of the left pad read z = a (+ an offset of 5 on the right pad).
+
+    ``lead_s``: the recording starts that long before the taxels, with a JointState (the arm's
+    driver is up before the tactile one).
+    """
     with BagWriter(path) as bag:
+        if lead_s:
+            start = T0 - int(lead_s * 1e9)
+            bag.write('/joint_states', dict_to_joint_state({'joint1': 0.0}, start), start)
         k = 0
         for force, a in levels:
             for _ in range(50):
@@ -52,6 +60,18 @@ def test_trials_csv_gives_mean_and_std_per_level(tmp_path: Path):
     plot_levels(levels, tmp_path / 'out.png')
     image = cv2.imread(str(tmp_path / 'out.png'))
     assert image.shape == (600, 900, 3) and (image != 255).any()
+
+
+def test_trial_windows_count_from_the_recordings_first_message_not_the_first_taxel(tmp_path: Path):
+    write_probe(tmp_path / 'probe', [(0.0, 0.0), (1.0, 10.0), (2.0, 20.0)], lead_s=1.0)
+    # the recording's first second has no taxels: level k lies between k + 1 and k + 2 s
+    (tmp_path / 'trials.csv').write_text('force_n,bag,start_s,end_s,pad\n'
+                                         '1.0,probe,2.1,2.9,left\n2.0,probe,3.1,3.9,left\n')
+    levels = from_trials(tmp_path / 'trials.csv')
+    assert [lv.mean for lv in levels] == pytest.approx([30.0, 60.0], abs=0.2)
+    (tmp_path / 'early.csv').write_text('force_n,bag,start_s,end_s\n0.0,probe,0.1,0.9\n')
+    with pytest.raises(TableError, match='no taxel sample of probe between 0.1 and 0.9 s'):
+        from_trials(tmp_path / 'early.csv')
 
 
 def test_baseline_window_and_force_topic(tmp_path: Path):

@@ -28,7 +28,7 @@ import numpy as np
 
 from vt_dataset.errors import DatasetError, TableError
 from vt_dataset.plot import Series, line_plot
-from vt_msgs_py.bag import open_bag
+from vt_msgs_py.bag import bag_info, open_bag
 from vt_msgs_py.convert import taxels_to_numpy
 from vt_msgs_py.errors import BagError, ConversionError
 
@@ -52,11 +52,13 @@ class Monotonicity:
 
 
 def _pad_series(bag: str, topic: str) -> tuple[np.ndarray, tuple[str, ...], np.ndarray, int]:
-    """All taxel samples of a recording: stamps (ns), pad names, (T, P, N*3) readings, first log time."""
-    stamps, readings, pads, first = [], [], (), None
+    """All taxel samples of a recording: log times (ns), pad names, (T, P, N*3) readings, and the log
+    time of the recording's first message on any topic (trial windows count from it: cameras and
+    the arm often start before the tactile driver)."""
+    stamps, readings, pads = [], [], ()
     try:
+        first = bag_info(bag).start_ns
         for msg in open_bag(bag, topics=[topic]):
-            first = msg.log_time_ns if first is None else first
             frame = taxels_to_numpy(msg.decode())
             pads = frame.pads
             stamps.append(msg.log_time_ns)

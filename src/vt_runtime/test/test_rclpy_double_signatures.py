@@ -57,6 +57,7 @@ JAZZY = {
     'rclpy.node.Node.create_guard_condition': ['self', 'callback', 'callback_group=None'],
     'rclpy.node.Node.destroy_node': ['self'],
     'rclpy.executors.Executor.__init__': ['self', '*', 'context=None'],
+    'rclpy.callback_groups.ReentrantCallbackGroup.__init__': ['self'],
     'rclpy.executors.Executor.add_node': ['self', 'node'],
     'rclpy.executors.Executor.spin': ['self'],
     'rclpy.executors.Executor.spin_once': ['self', 'timeout_sec=None'],

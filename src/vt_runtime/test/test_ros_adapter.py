@@ -11,6 +11,7 @@ from __future__ import annotations
 import array
 import dataclasses
 import threading
+import time
 from types import SimpleNamespace
 from typing import Any
 
@@ -31,10 +32,11 @@ def _probe(ros: SimpleNamespace, msg_type: Any, topic: str, qos: Any) -> tuple[A
     return node, received
 
 
-def _spin(ros: SimpleNamespace, *nodes: Any, until: Any = None, rounds: int = 50) -> Any:
-    executor = ros.rclpy.executors.SingleThreadedExecutor()
-    for node in nodes:
-        executor.add_node(node)
+def _spin(ros: SimpleNamespace, *nodes: Any, until: Any = None, rounds: int = 50, executor: Any = None) -> Any:
+    if executor is None:
+        executor = ros.rclpy.executors.SingleThreadedExecutor()
+        for node in nodes:
+            executor.add_node(node)
     for _ in range(rounds):
         if until is not None and until():
             break
@@ -248,13 +250,13 @@ def test_sync_and_async_services_and_a_client(ros: SimpleNamespace) -> None:
     first = client.call_async(new_message('std_srvs/srv/Trigger_Request'))
     second = ctx.create_client('std_srvs/srv/Trigger', '/bridge/wait').call_async(
         new_message('std_srvs/srv/Trigger_Request'))
-    _spin(ros, server, until=first.done)
+    executor = _spin(ros, server, until=first.done)  # one executor throughout: it holds the waiting service's task
     assert first.result().success and first.result().message == 'armed'
     assert not second.done()
     worker = threading.Thread(target=lambda: ctx.call_soon_threadsafe(lambda: pending.set_result('done waiting')))
     worker.start()
     worker.join()
-    _spin(ros, server, until=second.done, rounds=200)
+    _spin(ros, server, until=second.done, rounds=200, executor=executor)
     assert second.result().message == 'done waiting' and second.result().success
 
 
@@ -449,3 +451,33 @@ def test_failures_are_throttled_per_callback_and_logged_first_with_the_traceback
     assert image_line.startswith('subscription /image failed: ValueError: malformed image\nTraceback')
     assert 'in image_callback' in image_line
     assert any(text.startswith("subscription /taxels failed: KeyError: 'pad'") for text in errors)
+
+
+def test_an_async_service_waiting_does_not_block_the_nodes_timers_and_subscriptions(ros: SimpleNamespace) -> None:
+    """The driver's /vt/zero shape: the service awaits a future that a timer completes (its timeout),
+    while the node's subscriptions keep being served. In the node's default, mutually exclusive
+    callback group rclpy would hold the group for the whole await and never answer."""
+    from std_msgs.msg import String
+
+    node = ros.rclpy.node.Node('driver')
+    ctx = ros.adapter.RclpyContext(node)
+    received: list[str] = []
+    ctx.create_subscription('std_msgs/msg/String', '/status_in', lambda msg: received.append(msg.data), SENSOR_DATA)
+
+    async def zero(request: Any, response: Any) -> Any:
+        done = Future()
+        timer = ctx.create_timer(0.02, lambda: done.set_result('timed out') if not done.done() else None)
+        response.message = await done
+        timer.cancel()
+        return response
+
+    ctx.create_service('std_srvs/srv/Trigger', '/vt/zero', zero)
+    answer = ctx.create_client('std_srvs/srv/Trigger', '/vt/zero').call_async(new_message('std_srvs/srv/Trigger_Request'))
+    executor = _spin(ros, node, rounds=3)  # the service has started waiting
+    assert not answer.done()
+    node.create_publisher(String, '/status_in', 10).publish(String(data='still served'))
+    deadline = time.monotonic() + 5.0  # a waiting task makes spin_once return at once: spin on the clock
+    while not (answer.done() and received) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    assert received == ['still served']
+    assert answer.done() and answer.result().message == 'timed out'

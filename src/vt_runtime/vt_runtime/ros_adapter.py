@@ -9,6 +9,15 @@ Written against ROS 2 Jazzy's rclpy (``rclpy/rclpy/node.py``, ``qos.py``, ``para
 * QoS: SENSOR_DATA / RELIABLE / LATCHED map onto ``QoSProfile`` (keep-last ``depth``);
 * parameters are declared with an ``rcl_interfaces/ParameterDescriptor`` (rclpy itself then
   refuses read-only and out-of-range sets); ``choices`` are enforced by an on-set callback;
+* callbacks: every entity the adapter creates (subscriptions, services, clients, timers, the
+  guard condition of ``call_soon_threadsafe``) is in one ``ReentrantCallbackGroup`` per node.
+  rclpy holds an entity's group until its callback returns, a coroutine's until it finishes
+  (``executors.py`` ``_make_handler``), so in the node's default, mutually exclusive group an
+  async service awaiting a future (the driver's ``/vt/zero`` waits for the reader thread) would
+  keep the guard condition, the timer and the client response that complete it from ever
+  running. Under the default ``SingleThreadedExecutor`` callbacks still run one at a time, and
+  coroutines interleave at their awaits, as in the in-process executor; a node that asks for
+  the ``MultiThreadedExecutor`` gets its callbacks concurrently and must be thread-safe;
 * a failing callback is counted and logged instead of ending ``spin`` (the first failure of each
   callback with its traceback, then throttled per callback: :mod:`vt_runtime.callback_failures`)
   — the same contract as the in-process executor, so a replayed graph and the robot graph
@@ -31,6 +40,7 @@ from typing import Any
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, SetParametersResult
 from rcl_interfaces.msg import ParameterDescriptor as RclParameterDescriptor
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -135,7 +145,9 @@ class RclpyContext:
         self._node = node
         self._choices: dict[str, tuple[str, ...]] = {}
         self._queue: collections.deque[Callable[[], Any]] = collections.deque()
-        self._guard = node.create_guard_condition(self._drain)
+        #: every entity's group (module docstring: an async callback must not block the others)
+        self._group = ReentrantCallbackGroup()
+        self._guard = node.create_guard_condition(self._drain, callback_group=self._group)
         #: every callback failure, counted; the first few kept whole
         self.callback_errors = CallbackFailures()
         node.add_on_set_parameters_callback(self._check_choices)
@@ -238,7 +250,7 @@ class RclpyContext:
                             raw: bool = False) -> Any:
         return self._node.create_subscription(import_type(msg_type), topic,
                                               self._guarded(f'subscription {topic}', callback), to_qos_profile(qos),
-                                              raw=raw)
+                                              callback_group=self._group, raw=raw)
 
     def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
         return [(name, list(types)) for name, types in self._node.get_topic_names_and_types()]
@@ -254,21 +266,21 @@ class RclpyContext:
         if inspect.iscoroutinefunction(guarded):
             async def handle_async(request: Any, response: Any) -> Any:
                 return to_rclpy(await guarded(request, response), response_cls)
-            return self._node.create_service(srv_cls, srv_name, handle_async)
+            return self._node.create_service(srv_cls, srv_name, handle_async, callback_group=self._group)
 
         def handle(request: Any, response: Any) -> Any:
             return to_rclpy(guarded(request, response), response_cls)
-        return self._node.create_service(srv_cls, srv_name, handle)
+        return self._node.create_service(srv_cls, srv_name, handle, callback_group=self._group)
 
     def create_client(self, srv_type: str, srv_name: str) -> _Client:
         srv_cls = import_type(srv_type)
-        return _Client(self._node.create_client(srv_cls, srv_name), srv_cls)
+        return _Client(self._node.create_client(srv_cls, srv_name, callback_group=self._group), srv_cls)
 
     # --- timers, threads -----------------------------------------------------------------------
     def create_timer(self, period_s: float, callback: Callable[[], Any]) -> Any:
         if not period_s > 0:
             raise ConfigError(f'node {self.name!r}', 'timer period', f'{period_s!r} s is not positive')
-        return self._node.create_timer(period_s, self._guarded('timer', callback))
+        return self._node.create_timer(period_s, self._guarded('timer', callback), callback_group=self._group)
 
     def request_shutdown(self, reason: str = '') -> None:
         """Shut the node's rclpy context down (``Node.context.try_shutdown()``): ``spin_node`` returns."""

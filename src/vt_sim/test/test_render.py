@@ -102,3 +102,22 @@ def test_the_grasp_is_large_enough_in_the_external_view_to_read_the_overlay(rig_
                for u, v in pixels), pixels
     gripper = np.isin(_segmentation(sim, 'external'), list(_gripper_geoms(sim)))
     assert gripper.mean() > 0.015, f'the fingers cover only {gripper.mean():.1%} of the image'
+
+
+def test_a_gl_backend_that_cannot_load_is_a_one_line_error_naming_the_packages(tmp_path) -> None:
+    """MUJOCO_GL=osmesa, in a fresh process: renders where libosmesa6 is installed, else says what to install."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, 'MUJOCO_GL': 'osmesa', 'PYOPENGL_PLATFORM': 'osmesa'}
+    out = tmp_path / 'snap'
+    code = f'import sys; from vt_sim.cli import main; sys.exit(main(["snapshot", "-o", {str(out)!r}]))'
+    done = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=120)
+    if done.returncode == 0:  # this machine has OSMesa: the images are there
+        assert {p.suffix for p in out.iterdir()} == {'.png'}
+    else:
+        assert done.returncode == 1, done.stderr
+        assert 'Traceback' not in done.stderr
+        assert "cannot render camera 'external' offscreen with MUJOCO_GL=osmesa" in done.stderr
+        assert 'libosmesa6' in done.stderr and 'libegl1' in done.stderr

@@ -22,6 +22,26 @@ from vt_sim.errors import SimRenderError
 from vt_sim.model import SimRig
 
 
+#: what to install when no GL library can be loaded (the message names it)
+GL_PACKAGES = ('Debian/Ubuntu: sudo apt-get install libegl1 libegl-mesa0 (MUJOCO_GL=egl), '
+               'or libosmesa6 (MUJOCO_GL=osmesa)')
+
+
+def _gl_errors() -> tuple[type[BaseException], ...]:
+    """What ``mujoco.Renderer`` raises when no offscreen context can be made.
+
+    Besides mujoco's own errors: ``ImportError`` when the EGL or OSMesa library is missing, and
+    PyOpenGL's errors (``NullFunctionError``) when the library is there but lacks the entry point
+    the backend calls (an OSMesa without ``OSMesaCreateContextExt``).
+    """
+    errors: tuple[type[BaseException], ...] = (mujoco.FatalError, RuntimeError, ValueError, ImportError)
+    try:
+        from OpenGL.error import Error  # PyOpenGL: mujoco's own dependency for its EGL/OSMesa backends
+    except ImportError:
+        return errors
+    return (*errors, Error)
+
+
 class CameraRenderer:
     """Renders the rig cameras of ``sim`` at their rig-file resolutions.
 
@@ -43,12 +63,13 @@ class CameraRenderer:
             width, height = config.intrinsics.width, config.intrinsics.height
             try:
                 renderer = mujoco.Renderer(sim.model, height=height, width=width)
-            except (mujoco.FatalError, RuntimeError, ValueError) as exc:
+            except _gl_errors() as exc:
                 self.close()
                 gl = os.environ.get('MUJOCO_GL', '(unset)')
                 raise SimRenderError(
-                    f'cannot render camera {name!r} offscreen with MUJOCO_GL={gl}: {exc}. Set MUJOCO_GL=egl '
-                    '(or osmesa) before mujoco is first imported.') from None
+                    f'cannot render camera {name!r} offscreen with MUJOCO_GL={gl}: {type(exc).__name__}: {exc}. '
+                    f'Set MUJOCO_GL=egl (or osmesa) before mujoco is first imported, with its library installed '
+                    f'({GL_PACKAGES}).') from None
             flags = renderer.scene.flags
             flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
             flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0

@@ -5,8 +5,11 @@ MultiThreadedExecutor(num_threads=None, *, context=None), ExternalShutdownExcept
 ``spin()`` runs until the context is shut down, which rclpy reports by raising
 ``ExternalShutdownException`` from the wait (executors.py ``_wait_for_ready_callbacks``).
 Callbacks that are coroutine functions are awaited (``await_or_execute``); unfinished ones
-are resumed on later spins, as rclpy's Tasks are. Work runs on the spinning thread (the
-double's MultiThreadedExecutor does not start threads; it only records ``num_threads``).
+are resumed on later spins, as rclpy's Tasks are. An entity runs only when its callback group
+can execute, and its group is held until its callback has finished -- a coroutine's, until the
+coroutine returns (``_make_handler``; see :mod:`rclpy.callback_groups`). Work runs on the
+spinning thread (the double's MultiThreadedExecutor does not start threads; it only records
+``num_threads``).
 """
 
 from __future__ import annotations
@@ -47,7 +50,7 @@ class Executor:
             return False
         self._nodes.append(node)
         node.executor = self
-        for entity in [*node.subscriptions_, *node.guards_]:
+        for entity in [*node.subscriptions_, *node.guards_, *node.clients_]:
             entity._wake = self._wake_event.set
         return True
 
@@ -73,32 +76,44 @@ class Executor:
         self._nodes = []
         return True
 
-    def _run(self, callback: Any, *args: Any) -> Any:
+    def _run(self, entity: Any, callback: Any, *args: Any) -> Any:
+        """Run ``entity``'s callback inside its callback group (held until a coroutine finishes)."""
+        group = entity.callback_group
+        if not group.beginning_execution(entity):
+            raise AssertionError('the double took an entity whose group cannot execute')
         if inspect.iscoroutinefunction(callback):
             task = Task(callback, args)
+            task.add_done_callback(lambda _: group.ending_execution(entity))
             task()
             if not task.done():
                 self._tasks.append(task)
             return task
-        return callback(*args)
+        try:
+            return callback(*args)
+        finally:
+            group.ending_execution(entity)
 
     def _next_work(self) -> Any:
         for node in list(self._nodes):
-            for entity in [*node.subscriptions_, *node.guards_]:
+            for entity in [*node.subscriptions_, *node.guards_, *node.clients_]:
                 entity._wake = self._wake_event.set
+            free = lambda entity: entity.callback_group.can_execute(entity)  # noqa: E731
             for sub in list(node.subscriptions_):
-                if sub._queue:
-                    return lambda s=sub: self._run(s.callback, s._queue.popleft())
+                if sub._queue and free(sub):
+                    return lambda s=sub: self._run(s, s.callback, s._queue.popleft())
             for guard in list(node.guards_):
-                if guard._take():
-                    return lambda g=guard: self._run(g.callback)
+                if free(guard) and guard._take():
+                    return lambda g=guard: self._run(g, g.callback)
             for service in list(node.services_):
-                if service._requests:
+                if service._requests and free(service):
                     return lambda s=service: self._serve(s)
+            for client in list(node.clients_):
+                if client._responses and free(client):
+                    return lambda c=client: self._run(c, self._take_response, c)
             for timer in list(node.timers_):
-                if timer._due():
+                if free(timer) and timer._due():
                     timer._advance()
-                    return lambda t=timer: self._run(t.callback)
+                    return lambda t=timer: self._run(t, t.callback)
         self._tasks = [task for task in self._tasks if not task.done()]
         if self._tasks:
             task = self._tasks.pop(0)
@@ -106,9 +121,17 @@ class Executor:
             return task
         return None
 
+    @staticmethod
+    def _take_response(client: Any) -> None:
+        future, answer = client._responses.popleft()
+        if answer.exception() is not None:
+            future.set_exception(answer.exception())
+        else:
+            future.set_result(answer.result())
+
     def _serve(self, service: Any) -> None:
         request, future = service._requests.popleft()
-        result = self._run(service.callback, request, service.srv_type.Response())
+        result = self._run(service, service.callback, request, service.srv_type.Response())
         if isinstance(result, Future):
             result.add_done_callback(lambda done: future.set_result(done.result()))
         else:

@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 
+from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup
 from rclpy.client import Client
 from rclpy.clock import Clock, ROSClock
 from rclpy.context import Context
@@ -75,6 +76,7 @@ class Node:
         self._logger = get_logger(node_name)
         self._clock = ROSClock()
         self._graph = self._context._graph
+        self._default_callback_group = MutuallyExclusiveCallbackGroup()
         self.publishers_: list[Publisher] = []
         self.subscriptions_: list[Subscription] = []
         self.services_: list[Service] = []
@@ -242,6 +244,18 @@ class Node:
             return QoSProfile(depth=qos_or_depth)
         raise TypeError(f'Expected QoSProfile or int, but received {type(qos_or_depth)!r}')
 
+    @property
+    def default_callback_group(self) -> CallbackGroup:
+        """node.py: the group of every entity created without one (mutually exclusive)."""
+        return self._default_callback_group
+
+    def _in_group(self, entity: Any, callback_group: CallbackGroup | None) -> Any:
+        """node.py: ``callback_group = callback_group or self.default_callback_group``, ``add_entity``."""
+        group = self.default_callback_group if callback_group is None else callback_group
+        entity.callback_group = group
+        group.add_entity(entity)
+        return entity
+
     def create_publisher(self, msg_type: Any, topic: str, qos_profile: QoSProfile | int, *,
                          callback_group: Any = None, event_callbacks: Any = None,
                          qos_overriding_options: Any = None, publisher_class: type = Publisher) -> Publisher:
@@ -257,6 +271,7 @@ class Node:
                             raw: bool = False) -> Subscription:
         subscription = Subscription(self._graph, msg_type, self.resolve_topic_name(topic), callback,
                                     self._validate_qos_or_depth_parameter(qos_profile), raw=raw)
+        self._in_group(subscription, callback_group)
         self.subscriptions_.append(subscription)
         self._graph.add_subscription(subscription)
         return subscription
@@ -273,6 +288,7 @@ class Node:
     def create_client(self, srv_type: Any, srv_name: str, *, qos_profile: QoSProfile = qos_profile_services_default,
                       callback_group: Any = None) -> Client:
         client = Client(self._graph, srv_type, self.resolve_topic_name(srv_name), qos_profile)
+        self._in_group(client, callback_group)
         self.clients_.append(client)
         return client
 
@@ -280,6 +296,7 @@ class Node:
                        qos_profile: QoSProfile = qos_profile_services_default,
                        callback_group: Any = None) -> Service:
         service = Service(self._graph, srv_type, self.resolve_topic_name(srv_name), callback, qos_profile)
+        self._in_group(service, callback_group)
         self._graph.services[service.srv_name] = service
         self.services_.append(service)
         return service
@@ -288,11 +305,13 @@ class Node:
                      callback_group: Any = None, clock: Clock | None = None, autostart: bool = True) -> Timer:
         timer = Timer(callback, callback_group, int(float(timer_period_sec) * 1_000_000_000),
                       clock or self._clock, context=self._context, autostart=autostart)
+        self._in_group(timer, callback_group)
         self.timers_.append(timer)
         return timer
 
     def create_guard_condition(self, callback: Callable[[], Any], callback_group: Any = None) -> GuardCondition:
         guard = GuardCondition(callback, callback_group, context=self._context)
+        self._in_group(guard, callback_group)
         self.guards_.append(guard)
         return guard
 
