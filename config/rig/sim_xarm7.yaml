@@ -15,6 +15,9 @@ robot:
   joint_state_topic: /joint_states
 sensor:
   taxel_topic: /vt/taxels
+  # the sim driver's per-channel scale (vt-sim make-scale): replay and export normalize a raw-only
+  # recording (vt-dataset record keeps /vt/taxels/raw) with it
+  scale_file: ../../src/vt_sim/vt_sim/data/sim_scale.yaml
   layout: {rows: 3, cols: 3, pitch: 0.009}
   pads:
     - {name: left, link: left_finger, xyz: [0.0, -0.0260032, 0.045], rpy: [1.5707963267948966, -1.5707963267948966, 0.0],

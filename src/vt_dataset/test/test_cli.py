@@ -58,3 +58,20 @@ def test_every_verb_documents_its_flags():
         assert 'Example::' in sub.description
         for action in sub._actions:
             assert action.help, f'{verb} {action.option_strings or action.dest} has no help'
+
+
+def test_accept_counts_the_steps_export_writes_when_the_cameras_start_late(rig_dir: Path, tmp_path: Path, capsys):
+    """The control grid spans what every exported stream covers: cameras up only after the arm started
+    moving (1.5 s; it moves from 1 s) shorten both alike."""
+    from vt_dataset.synthetic import ScriptedDemo, write_demo
+
+    good = ScriptedDemo(duration=4.0, idle_s=1.0, close_s=2.05, open_s=3.45)  # conftest's GOOD
+    bag = str(write_demo(tmp_path / 'late_cameras', good, task='pick up the cube', camera_start_s=1.5))
+    assert main(['accept', bag, '--rig', str(rig_dir / 'rig.yaml'), ARM, '--csv', str(tmp_path / 'a.csv'),
+                 '--jobs', '1', '--no-progress']) == 0
+    steps = int(next(csv.DictReader((tmp_path / 'a.csv').read_text().splitlines()))['steps'])
+    assert main(['export', bag, '--rig', str(rig_dir / 'rig.yaml'), ARM, '--variant', 'none', '-o', str(tmp_path / 'ds'),
+                 '--jobs', '1', '--no-progress']) == 0
+    episodes = (tmp_path / 'ds/none/meta/episodes.jsonl').read_text().splitlines()
+    assert f'"length": {steps}' in episodes[0]
+    assert steps < 30  # the on-time recording's 30 (test_accept_prints_per_task_verdicts_and_writes_csv)

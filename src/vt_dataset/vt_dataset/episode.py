@@ -186,7 +186,7 @@ def scan_episode(
     """Run the first pass over one recording.
 
     :param pose: FK of the end effector; ``None`` when ``streams.ee_pose_topic`` is recorded.
-    :param camera_topics: image topics every tick needs a frame of (export); empty for acceptance.
+    :param camera_topics: image topics every tick needs a frame of (export, and acceptance over the same grid).
     :param arm_joints: URDF joints the FK needs (and the ``joints`` of the scan, in this order).
     :param task: overrides the task recorded in the bag's custom data.
     :param wrench: also compute the contact wrench at every tick (schemas with ``contact_wrench``).

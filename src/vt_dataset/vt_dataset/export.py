@@ -141,15 +141,18 @@ def _taxel_rule(rig: Rig, scale: str | None, baseline: int, topic: str | None, t
 def scan_one(options: ExportOptions, path: str, camera_topics: bool = True) -> EpisodeScan | str:
     """First pass over one recording; a failure comes back as its message (one bad bag never stops the rest).
 
-    :param camera_topics: also choose camera frames and compute what the schema's state needs
-        (export); off for ``accept`` and ``stats``, which need only the trajectory and contact.
+    :param camera_topics: also compute what the schema's state needs and refuse a recording whose
+        taxels cannot be normalized (export); off for ``accept`` and ``stats``, which need only the
+        trajectory and contact. Both lay the same control grid, over the span every stream of the
+        export covers, the cameras' included (their stamps come from the CDR headers, no image is
+        decoded): acceptance counts the steps the export writes.
     """
     try:
         ctx = context(options)
         plan = ctx.plan
         pose = ctx.kinematics.pose if ctx.kinematics is not None else None
         joints = options.arm_joints if pose is not None or (camera_topics and plan.needs_joints) else ()
-        return scan_episode(path, ctx.streams, pose, plan.fps, plan.camera_topics if camera_topics else [],
+        return scan_episode(path, ctx.streams, pose, plan.fps, plan.camera_topics,
                             joints, options.criteria, options.task, plan.wrench if camera_topics else None,
                             require_taxels=camera_topics)
     except (VtError, OSError) as exc:

@@ -157,8 +157,11 @@ def _frame(width: int, height: int, k: int) -> np.ndarray:
 
 def write_demo(folder: str | Path, demo: ScriptedDemo, task: str = 'pick up the cube', operator: str = 'tester',
                start_ns: int = 1_700_000_000_000_000_000, camera_hz: float = 15.0, joint_hz: float = 100.0,
-               taxel_hz: float = 50.0, images: bool = True) -> Path:
-    """Record ``demo`` as a rosbag2 folder with the task and operator in its custom data."""
+               taxel_hz: float = 50.0, images: bool = True, camera_start_s: float = 0.0) -> Path:
+    """Record ``demo`` as a rosbag2 folder with the task and operator in its custom data.
+
+    :param camera_start_s: no camera frame before this time (cameras that come up after the arm).
+    """
     folder = Path(folder)
     events: list[tuple[int, str, object]] = []
 
@@ -179,6 +182,8 @@ def write_demo(folder: str | Path, demo: ScriptedDemo, task: str = 'pick up the 
                                                                 ['left_pad', 'right_pad'])))
     if images:
         for k, t in enumerate(ticks(camera_hz)):
+            if t < camera_start_s:  # the cameras came up late
+                continue
             stamp = start_ns + int(round(t * 1e9))
             ext = numpy_to_image(_frame(EXTERNAL.width, EXTERNAL.height, k), 'rgb8', stamp, 'external_optical')
             wrist = numpy_to_compressed(_frame(WRIST.width, WRIST.height, k)[:, :, ::-1], 'jpeg', stamp, 'wrist_optical')

@@ -21,7 +21,6 @@ import numpy as np
 from vt_sim.errors import SimRenderError
 from vt_sim.model import SimRig
 
-
 #: what to install when no GL library can be loaded (the message names it)
 GL_PACKAGES = ('Debian/Ubuntu: sudo apt-get install libegl1 libegl-mesa0 (MUJOCO_GL=egl), '
                'or libosmesa6 (MUJOCO_GL=osmesa)')
