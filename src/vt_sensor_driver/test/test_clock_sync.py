@@ -84,3 +84,58 @@ def test_explicit_reset_counts_only_after_data() -> None:
 def test_to_node_clock() -> None:
     # sampled 2 ms before the paired reading: 2 ms before the node time of that reading
     assert to_node_clock(1_000_000_000, 1_002_000_000, 1_700_000_000_000_000_000) == 1_699_999_999_998_000_000
+
+
+def feed_clock(sync: ClockSync, seconds: float, device_us_per_s: float, t0_ns: int = 10**12,
+               start_us: int = 1_000_000, rate_hz: float = 50.0) -> tuple[np.ndarray, np.ndarray]:
+    """Frames at ``rate_hz`` with a device clock advancing ``device_us_per_s``; (receive, stamps)."""
+    n = int(seconds * rate_hz)
+    receive = t0_ns + (np.arange(n) * 1e9 / rate_hz).astype(np.int64) + 300_000
+    device = (start_us + np.arange(n) / rate_hz * device_us_per_s).astype(np.int64) % 2**32
+    stamps = np.array([sync.map(int(d), int(r)) for d, r in zip(device, receive, strict=True)])
+    return receive, stamps
+
+
+def test_a_stalled_device_clock_falls_back_to_receive_times() -> None:
+    sync = ClockSync()
+    receive, stamps = feed_clock(sync, 4.0, device_us_per_s=0.0)  # constant device time
+    assert sync.implausible and sync.implausible_count == 1 and sync.implausible_rate == 0.0
+    late = slice(int(1.6 * 50), None)  # detected after 0.5 s over the bound + 1 s held
+    assert np.array_equal(stamps[late], receive[late])  # not the first frame's instant
+    assert np.ptp(stamps[: int(1.4 * 50)]) < 1_000_000  # before the detection they did collapse
+    assert sync.resets == 0
+
+
+def test_a_millisecond_device_clock_falls_back_and_reports_its_rate() -> None:
+    sync = ClockSync()
+    receive, stamps = feed_clock(sync, 4.0, device_us_per_s=1000.0)  # millis() sent as micros
+    assert sync.implausible and sync.implausible_count == 1
+    assert abs(sync.implausible_rate - 0.001) < 0.0002
+    assert np.array_equal(stamps[int(1.6 * 50):], receive[int(1.6 * 50):])
+    assert np.all(np.diff(stamps) >= 0)
+
+
+def test_a_host_stall_does_not_make_the_clock_implausible() -> None:
+    sync = ClockSync()
+    feed_clock(sync, 2.0, device_us_per_s=1e6)
+    # the reader was not scheduled for 3 s: 150 frames arrive in one burst, all at the same time
+    burst = 10**12 + 5 * 10**9
+    burst_stamps = np.array([sync.map(3_000_000 + i * 20_000, burst) for i in range(150)])
+    receive, stamps = feed_clock(sync, 3.0, device_us_per_s=1e6, t0_ns=burst + 20_000_000, start_us=6_020_000)
+    assert not sync.implausible and sync.implausible_count == 0
+    # device time still used: the burst keeps its sampling instants (not the one receive time) ...
+    assert np.all(np.abs(np.diff(burst_stamps) - 20_000_000) < 2_000_000)
+    # ... and so do the frames after it (the stalled bucket minima tilt the fit by a few ms for a window)
+    assert np.all(np.abs(stamps - receive) < 10_000_000) and abs(np.median(np.diff(stamps)) - 20_000_000) < 100_000
+
+
+def test_recovers_once_the_device_clock_keeps_pace_again() -> None:
+    sync = ClockSync()
+    feed_clock(sync, 3.0, device_us_per_s=1000.0)
+    assert sync.implausible
+    # the firmware is fixed and the board keeps running (no seq reset): micros from here on
+    receive, stamps = feed_clock(sync, 4.0, device_us_per_s=1e6, t0_ns=10**12 + 3 * 10**9, start_us=4_000_000)
+    assert not sync.implausible and sync.implausible_count == 1
+    trusted = stamps[int(2.5 * 50):]  # a 2 s window proves the pace
+    assert np.all(trusted <= receive[int(2.5 * 50):])
+    assert np.all(np.abs(trusted - receive[int(2.5 * 50):]) < 100_000)

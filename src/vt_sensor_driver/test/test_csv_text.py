@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vt_sensor_driver.errors import FrameError
-from vt_sensor_driver.protocols.csv_text import MAX_LINE, CsvParser, encode_line
+from vt_sensor_driver.protocols.csv_text import MAX_LINE, CsvParser, encode_line, worst_case_line_bytes
 
 
 def line(seq: int, time_us: int, values: list[float] | None = None) -> bytes:
@@ -99,3 +99,12 @@ def test_any_chunking_gives_the_same_samples(cuts: list[int]) -> None:
     chunked = [s for lo, hi in zip(bounds, bounds[1:], strict=False) for s in parser.feed(stream[lo:hi])]
     assert [s.seq for s in chunked] == [s.seq for s in whole] == list(range(15))
     assert all(np.array_equal(a.readings, b.readings) for a, b in zip(chunked, whole, strict=True))
+
+
+@pytest.mark.parametrize(('pads', 'taxels'), [(3, 64), (4, 49), (1, 1)])
+def test_worst_case_line_bytes_is_what_the_limit_measures(pads: int, taxels: int) -> None:
+    line = encode_line(np.full((pads, taxels, 3), -32768.0), 2**32 - 1, 2**32 - 1)
+    assert len(line) - 2 == worst_case_line_bytes(pads, taxels)  # without the \r\n
+    parsed = CsvParser(pads, taxels).feed(line)
+    fits = worst_case_line_bytes(pads, taxels) <= MAX_LINE
+    assert len(parsed) == int(fits) and fits == (pads * taxels <= 192)  # 3 x 64 fit, 4 x 49 do not

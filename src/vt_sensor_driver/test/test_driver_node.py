@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ from vt_msgs_py.typestore import msg_class
 from vt_runtime.executor import Executor
 from vt_runtime.params import parameter_table
 from vt_sensor_driver.driver_node import DriverNode, Params, resolve_frame_ids
+from vt_sensor_driver.protocols.csv_text import MAX_LINE, CsvParser, encode_line
 from vt_sensor_driver.protocols.vt1 import encode_frame
 from vt_sensor_driver.transport import ByteFeed
 
@@ -148,6 +150,32 @@ def test_parameter_errors() -> None:
             executor.spawn(DriverNode, 'c', parameters={'frame_ids': ['x', 'y', 'z']})
         with pytest.raises(ConfigError, match='cannot read'):
             executor.spawn(DriverNode, 'd', parameters={'scale_file': '/nonexistent/scale.yaml'})
+
+
+def test_duplicate_pad_names_are_refused() -> None:
+    """Pads are keyed by name downstream (scale file, rig file, overlay), as ``vt-sensor record`` knows."""
+    with Executor(realtime=True) as executor:
+        with pytest.raises(ConfigError, match=r"pad_names.*left repeated") as error:
+            executor.spawn(DriverNode, 'a', parameters={'pad_names': ['left', 'left']})
+        assert "node 'a' parameters" in str(error.value)
+        with pytest.raises(ConfigError, match='pad_names.*non-empty'):
+            executor.spawn(DriverNode, 'b', parameters={'pad_names': ['left', '']})
+
+
+def test_csv_layout_over_the_line_limit_warns_at_start(harness, caplog: pytest.LogCaptureFixture) -> None:
+    """4 x 64 taxels of int16 counts need up to 5400-byte csv lines; the spec rejects those over 4096."""
+    too_long = encode_line(np.full((4, 64, 3), -32768.0), 2**32 - 1, 2**32 - 1)
+    assert len(too_long) > MAX_LINE and not CsvParser(4, 64).feed(too_long)  # what the warning is about
+    with caplog.at_level(logging.WARNING, logger='vt.driver_node'):
+        h = harness({'protocol': 'csv', 'pads': 4, 'taxels_per_pad': 64,
+                     'pad_names': ['a', 'b', 'c', 'd']}, lambda: ByteFeed())
+        h.close()
+        warned = [r.getMessage() for r in caplog.records if 'line limit' in r.getMessage()]
+        assert len(warned) == 1 and '4 x 64' in warned[0] and f'can be {len(too_long) - 2} bytes' in warned[0]
+        caplog.clear()
+        for parameters in ({'protocol': 'csv'}, {'pads': 4, 'taxels_per_pad': 64, 'pad_names': ['a', 'b', 'c', 'd']}):
+            harness(parameters, lambda: ByteFeed()).close()  # 2 x 9 csv, and vt1 (binary): nothing to say
+        assert not [r for r in caplog.records if 'line limit' in r.getMessage()]
 
 
 def test_frame_ids() -> None:

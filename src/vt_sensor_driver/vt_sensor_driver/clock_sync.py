@@ -17,6 +17,17 @@ forward more than the host clock advanced (plus a tolerance), or so much host ti
 a wrap cannot be told from none; the caller also calls :meth:`ClockSync.reset` when the
 sequence counter says the device restarted. Only ``time.monotonic_ns`` values go in; mapping
 onto the node's clock is :func:`to_node_clock`.
+
+Implausible device clocks: the restart rules catch device time running *ahead* of the host, but a
+clock that falls behind (firmware printing ``millis()`` where ``micros()`` belongs, a stalled timer,
+a constant) would otherwise map every frame near the first one's instant, because the minimum
+filter takes the ever-growing ``r - d`` as latency. So when the latency above the floor stays over
+``implausible_latency_s`` for ``implausible_hold_s`` of host time (a host stall delivers a burst at
+one receive time and never sustains it), the clock is declared implausible
+(:attr:`ClockSync.implausible`, counted in :attr:`ClockSync.implausible_count`): the estimate
+restarts and :meth:`ClockSync.map` returns receive times. A fresh estimate keeps running in the
+background; once device time has advanced with host time (within ``reset_tolerance_s``) over
+``recover_s`` of host time, its mapping is used again.
 """
 
 from __future__ import annotations
@@ -35,6 +46,11 @@ class ClockSync:
     :param reset_tolerance_s: a forward jump of device time larger than the host's elapsed
         time by more than this restarts the estimate, seconds.
     :param max_drift_ppm: the fitted drift is clipped to ±this, parts per million.
+    :param implausible_latency_s: latency above the floor beyond which the device clock is suspect, seconds.
+    :param implausible_hold_s: how long (host time) the latency must stay beyond that bound before
+        stamps fall back to receive times, seconds.
+    :param recover_s: host time over which device time must advance with host time before its
+        mapping is trusted again, seconds.
     """
 
     def __init__(
@@ -43,6 +59,9 @@ class ClockSync:
         bucket_s: float = 0.5,
         reset_tolerance_s: float = 0.25,
         max_drift_ppm: float = 1000.0,
+        implausible_latency_s: float = 0.5,
+        implausible_hold_s: float = 1.0,
+        recover_s: float = 2.0,
     ) -> None:
         if not (0 < bucket_s < window_s):
             raise ValueError(f'need 0 < bucket_s < window_s, got bucket_s={bucket_s}, window_s={window_s}')
@@ -51,6 +70,15 @@ class ClockSync:
         self._tolerance_us = reset_tolerance_s * 1e6
         self._max_drift = max_drift_ppm * 1e-6
         self.resets = 0
+        self._late_bound_ns = int(implausible_latency_s * 1e9)
+        self._hold_ns = int(implausible_hold_s * 1e9)
+        self._recover_ns = int(recover_s * 1e9)
+        #: whether stamps are receive times because the device clock fell behind the host's
+        self.implausible = False
+        #: how often the device clock was found implausible
+        self.implausible_count = 0
+        #: device seconds per host second measured when it was last found implausible
+        self.implausible_rate = 1.0
         self._init_state()
 
     def _init_state(self) -> None:
@@ -64,12 +92,20 @@ class ClockSync:
         self._fit: tuple[int, float, float] | None = None  # (reference device_ns, offset at ref, slope)
         self.offset_ns: int | None = None
         self.latency_ns = 0
+        self._late_since: tuple[int, int] | None = None  # (receive_ns, device_ns) when latency went over the bound
+        self._trial_start: tuple[int, int] | None = None  # (receive_ns, device_ns): start of the recovery window
 
     def reset(self) -> None:
         """Forget everything (device reset, reconnect to another device); counted in ``resets``."""
         if self._last_device_us is not None:
             self.resets += 1
         self._init_state()
+
+    @property
+    def device_ns(self) -> int:
+        """Unwrapped device time of the last mapped frame, ns (continuous across the uint32 wrap;
+        restarts with the estimate)."""
+        return self._device_ns
 
     @property
     def drift_ppm(self) -> float:
@@ -103,7 +139,34 @@ class ClockSync:
             offset = raw  # faster than the estimate: the estimate was high
         self.offset_ns = offset
         self.latency_ns = raw - offset
-        return device_ns + offset
+        return self._plausibility(device_ns, receive_ns, device_ns + offset)
+
+    def _plausibility(self, device_ns: int, receive_ns: int, mapped_ns: int) -> int:
+        """Return ``mapped_ns``, or ``receive_ns`` while the device clock is implausible (module docstring)."""
+        if self.latency_ns <= self._late_bound_ns:
+            self._late_since = None
+        elif self._late_since is None:
+            self._late_since = (receive_ns, device_ns)
+        elif receive_ns - self._late_since[0] >= self._hold_ns:
+            host_elapsed = receive_ns - self._late_since[0]
+            rate = (device_ns - self._late_since[1]) / host_elapsed
+            if not self.implausible:
+                self.implausible, self.implausible_rate = True, rate
+                self.implausible_count += 1
+            self._init_state()  # the estimate is built on a clock that fell behind: start afresh
+            self._device_ns = device_ns  # still this frame's (``device_ns`` is read after ``map``)
+            return receive_ns
+        if not self.implausible:
+            return mapped_ns
+        if self._trial_start is None:
+            self._trial_start = (receive_ns, device_ns)
+        elif receive_ns - self._trial_start[0] >= self._recover_ns:
+            lag_ns = (receive_ns - self._trial_start[0]) - (device_ns - self._trial_start[1])
+            if abs(lag_ns) <= self._tolerance_us * 1000:
+                self.implausible = False
+                return mapped_ns
+            self._trial_start = (receive_ns, device_ns)
+        return receive_ns
 
     def _add_minimum(self, device_ns: int, raw: int) -> None:
         if self._all_min_ns is None or raw < self._all_min_ns:

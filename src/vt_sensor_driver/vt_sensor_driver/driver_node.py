@@ -42,6 +42,7 @@ from vt_sensor_driver.clock_sync import ClockSync, to_node_clock
 from vt_sensor_driver.driver_status import SensorStatus
 from vt_sensor_driver.normalization import Normalizer
 from vt_sensor_driver.protocols import PROTOCOLS, RawSample, make_parser
+from vt_sensor_driver.protocols.csv_text import MAX_LINE, worst_case_line_bytes
 from vt_sensor_driver.sequence import SeqEvent, SequenceTracker
 from vt_sensor_driver.source import ReconnectingReader
 from vt_sensor_driver.transport import ByteSource, SerialTransport
@@ -134,6 +135,19 @@ class DriverNode:
         if len(p.pad_names) != p.pads:
             raise ConfigError(f'node {ctx.name!r} parameters', 'pad_names',
                               f'{p.pad_names} has {len(p.pad_names)} names but pads is {p.pads}')
+        repeated = sorted({name for name in p.pad_names if p.pad_names.count(name) > 1})
+        if repeated or not all(p.pad_names):
+            # pads are keyed by name downstream (scale file, rig file, overlay): a repeat would
+            # silently give one pad's scale and frame to another
+            raise ConfigError(f'node {ctx.name!r} parameters', 'pad_names',
+                              f'{p.pad_names}: names must be distinct and non-empty'
+                              + (f' ({", ".join(repeated)} repeated)' if repeated else ''))
+        if p.protocol == 'csv' and worst_case_line_bytes(p.pads, p.taxels_per_pad) > MAX_LINE:
+            self._log.warning(
+                f'protocol csv with {p.pads} x {p.taxels_per_pad} taxels: a line of int16 counts can be'
+                f' {worst_case_line_bytes(p.pads, p.taxels_per_pad)} bytes, over the {MAX_LINE}-byte line'
+                ' limit of docs/serial-protocol.md; longer lines are rejected (rejected.line_too_long).'
+                ' Use vt1 for this layout, or split the pads over links.')
         self.frame_ids = resolve_frame_ids(p.pad_names, p.frame_ids)
         shape = (p.pads, p.taxels_per_pad, 3)
         scale = None
@@ -198,15 +212,18 @@ class DriverNode:
         if sample.saturated:
             self.counters.increment('saturated')
         if sample.device_time_us is not None:
+            implausible_before = self.clock.implausible
             sampled_mono = self.clock.map(sample.device_time_us, receive_mono_ns)
+            if self.clock.implausible != implausible_before:
+                self._log_clock_state()
         else:
             sampled_mono = receive_mono_ns
         stamp = to_node_clock(sampled_mono, mono_now, node_now)
         with self._lock:
             stamp = max(stamp, self._last_stamp_ns)  # stamps never run backwards (clock restarts)
             self._last_stamp_ns = stamp
-            if sample.device_time_us is not None:
-                self._last_offset_ns = stamp - sample.device_time_us * 1000
+            if sample.device_time_us is not None:  # unwrapped: continuous across the uint32 wrap
+                self._last_offset_ns = stamp - self.clock.device_ns
         raw, normalized = self.normalizer.process(sample.readings)
         if raw is None:
             self.counters.increment('before_baseline')
@@ -219,6 +236,15 @@ class DriverNode:
         except ConversionError as error:  # a non-finite csv value slipping through would be a parser bug
             self.counters.increment('conversion_errors')
             self._log.error(f'sample at byte {sample.offset} not published: {error}', throttle_duration_sec=5.0)
+
+    def _log_clock_state(self) -> None:
+        if self.clock.implausible:
+            self._log.warning(
+                f'device clock implausible: it advanced {self.clock.implausible_rate:.3g} s per host second'
+                ' (a stalled timer, or millis() sent as device_time_us?); stamping with receive times'
+                ' until it keeps pace with the host again', throttle_duration_sec=10.0)
+        else:
+            self._log.info('device clock keeps pace with the host again; stamping with device time')
 
     # --- executor thread -----------------------------------------------------------------------
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:

@@ -3,8 +3,9 @@
 AnySkin/ReSkin wrappers publish bare arrays and say nothing when frames go missing; here the
 status names the connection state and carries every counter a firmware or cabling problem
 moves (keys listed in the package README). The level is ERROR while the device is not
-connected, WARN when samples are not flowing, no baseline is in force yet, or frames were
-lost or rejected since the previous status, OK otherwise.
+connected, WARN when samples are not flowing, the device clock is implausible (stamps fell back to
+receive times), no baseline is in force yet, or frames were lost or rejected since the previous
+status, OK otherwise.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ if TYPE_CHECKING:
 STATUS_KEYS = (
     'connected', 'port', 'protocol', 'rate_hz', 'published', 'dropped', 'crc_failures', 'rejected',
     'resyncs', 'bytes_discarded', 'reconnects', 'failed_attempts', 'device_resets', 'clock_offset_s',
-    'clock_drift_ppm', 'clock_resets', 'latency_ms', 'saturated', 'before_baseline', 'baseline',
+    'clock_drift_ppm', 'clock_resets', 'clock_implausible', 'stamp_source', 'latency_ms', 'saturated', 'before_baseline', 'baseline',
     'normalized', 'callback_errors', 'reader_scheduling',
 )
 
@@ -67,6 +68,9 @@ def _status(node: DriverNode, clock_offset_ns: int | None, lost_before: int) -> 
         'clock_offset_s': 'n/a' if clock_offset_ns is None else f'{clock_offset_ns / 1e9:.6f}',
         'clock_drift_ppm': round(node.clock.drift_ppm, 2),
         'clock_resets': node.clock.resets,
+        'clock_implausible': node.clock.implausible_count,
+        'stamp_source': ('receive time (no device clock)' if clock_offset_ns is None
+                         else 'receive time (device clock implausible)' if node.clock.implausible else 'device time'),
         'latency_ms': round(node.clock.latency_ns / 1e6, 3),
         'saturated': counters.count('saturated'),
         'before_baseline': counters.count('before_baseline'),
@@ -84,6 +88,9 @@ def _status(node: DriverNode, clock_offset_ns: int | None, lost_before: int) -> 
         return 'ERROR', f'disconnected: {reader.last_error or "not yet connected"}', values
     if rate == 0.0:
         return 'WARN', 'connected, but no samples', values
+    if clock_offset_ns is not None and node.clock.implausible:  # persistent: above the transient warnings
+        return 'WARN', (f'device clock implausible: it advanced {node.clock.implausible_rate:.3g} s per host'
+                        ' second; stamps are receive times'), values
     if not normalizer.has_baseline:
         return 'WARN', 'collecting the first baseline', values
     if lost_now > lost_before:

@@ -32,6 +32,7 @@ import tty
 import numpy as np
 
 from vt_msgs_py.errors import VtError
+from vt_sensor_driver.faults import Faults
 from vt_sensor_driver.protocols.anyskin import encode_sample
 from vt_sensor_driver.protocols.csv_text import encode_line
 from vt_sensor_driver.protocols.vt1 import encode_frame
@@ -39,51 +40,6 @@ from vt_sensor_driver.signal_model import SampleSource, SignalModel
 
 _LOG = logging.getLogger('vt_sensor_driver.fake_device')
 _CORRUPTING = ('bit_flip', 'drop_bytes', 'truncate')
-
-
-@dataclasses.dataclass(frozen=True)
-class Faults:
-    """Fault injection; probabilities are per frame (at most one corruption per frame).
-
-    :param garbage: probability of a burst of random bytes before a frame.
-    :param garbage_max_bytes: bursts are 1..this many bytes.
-    :param bit_flips: probability that one random bit of a frame is flipped.
-    :param drop_bytes: probability that 1..4 random bytes of a frame are left out.
-    :param truncate: probability that a frame is cut short (the rest is never sent).
-    :param disconnect_every_s: close the pty this often, seconds (``None``: never).
-    :param reconnect_after_s: open a new pty this long after a disconnect, seconds.
-    :param clock_drift_ppm: the device clock runs this many ppm fast (negative: slow).
-    :param reset_on_reconnect: after a disconnect, restart seq and device time at 0 (a reboot).
-    :param latency_jitter_s: write each frame a random 0..this many seconds after sampling it (USB
-        polling and host buffering: what the device-time stamps take out), seconds.
-    """
-
-    garbage: float = 0.0
-    garbage_max_bytes: int = 48
-    bit_flips: float = 0.0
-    drop_bytes: float = 0.0
-    truncate: float = 0.0
-    disconnect_every_s: float | None = None
-    reconnect_after_s: float = 0.5
-    clock_drift_ppm: float = 0.0
-    reset_on_reconnect: bool = False
-    latency_jitter_s: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in ('garbage', 'bit_flips', 'drop_bytes', 'truncate'):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f'{name} must be a probability in [0, 1], got {value}')
-        if self.bit_flips + self.drop_bytes + self.truncate > 1.0:
-            raise ValueError('bit_flips + drop_bytes + truncate must not exceed 1 (one corruption per frame)')
-        if self.garbage_max_bytes < 1:
-            raise ValueError(f'garbage_max_bytes must be >= 1, got {self.garbage_max_bytes}')
-        if self.disconnect_every_s is not None and self.disconnect_every_s <= 0:
-            raise ValueError(f'disconnect_every_s must be positive, got {self.disconnect_every_s}')
-        if not 0.0 <= self.latency_jitter_s < 1.0:
-            raise ValueError(f'latency_jitter_s must be in [0, 1) s, got {self.latency_jitter_s}')
-        if self.reconnect_after_s < 0:
-            raise ValueError(f'reconnect_after_s must be >= 0, got {self.reconnect_after_s}')
 
 
 @dataclasses.dataclass
@@ -150,11 +106,8 @@ class FakeDevice:
         self.protocol, self.pads, self.taxels, self.rate_hz = protocol, pads, taxels, rate_hz
         self.source = source or SignalModel.demo(pads, taxels, seed=seed)
         self.faults = faults or Faults()
-        self.link = link
-        self.keep_ledger = keep_ledger
-        self.time_valid = time_valid
-        self.ideal_clock = ideal_clock
-        self.write_timeout_s = write_timeout_s
+        self.link, self.keep_ledger, self.time_valid = link, keep_ledger, time_valid
+        self.ideal_clock, self.write_timeout_s = ideal_clock, write_timeout_s
         self._stalled = False
         self.ledger: list[FrameRecord] = []
         self.counters: dict[str, int] = dict.fromkeys(
@@ -164,8 +117,7 @@ class FakeDevice:
         self.finished = threading.Event()
         self.source_error = ''  # why the sample source stopped the stream early, if it did
         self._rng = np.random.default_rng(seed)
-        self._seq0, self._time0 = start_seq, start_device_time_us
-        self._seq = start_seq
+        self._seq0, self._time0, self._seq = start_seq, start_device_time_us, start_seq
         self._master = self._slave = -1
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -257,7 +209,8 @@ class FakeDevice:
 
     def device_time_us(self, now_ns: int) -> int:
         """The device clock at host time ``now_ns`` (monotonic), microseconds, wrapped to uint32."""
-        elapsed_us = (now_ns - self._clock_origin_ns) / 1000 * (1.0 + self.faults.clock_drift_ppm * 1e-6)
+        elapsed_us = ((now_ns - self._clock_origin_ns) / 1000 * (1.0 + self.faults.clock_drift_ppm * 1e-6)
+                      * self.faults.clock_scale)
         return (self._time0 + round(elapsed_us)) % 2**32
 
     def _run(self) -> None:

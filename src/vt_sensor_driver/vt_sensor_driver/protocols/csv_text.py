@@ -35,6 +35,8 @@ from vt_sensor_driver.protocols.base import (
 )
 
 MAX_LINE = 4096
+#: Characters of a value at the worst case of int16 counts, with its comma (``-32768,``).
+WORST_FIELD_CHARS = 7
 
 #: Rejection reasons, as counted in ``ParserStats.rejected``.
 REASONS = ('field_count', 'bad_field', 'non_finite', 'line_too_long')
@@ -68,6 +70,16 @@ def encode_line(
     else:
         values = ','.join(f'{v:.{decimals}f}' for v in array.ravel())
     return f'{seq},{device_time_us},{values}'.encode('ascii') + newline
+
+
+def worst_case_line_bytes(pads: int, taxels: int) -> int:
+    """Bytes of the longest integer ``csv`` line for a layout, without ``\r\n`` (what :data:`MAX_LINE`
+    limits): 10-digit seq and time, ``-32768`` values.
+
+    Above :data:`MAX_LINE` firmware printing int16 counts can produce lines the parser must reject
+    (``line_too_long``), so the driver warns at start (docs/serial-protocol.md fixes the limit).
+    """
+    return 10 + 1 + 10 + 3 * pads * taxels * WORST_FIELD_CHARS
 
 
 class CsvParser(BufferedParser):
