@@ -36,5 +36,5 @@ nodes:
         urdf_path: config/urdf/xarm7_vt.urdf
         schema: visible_touch_xarm
         image_topics: [observation/image=/camera/external/color/image_overlay,
-                       observation/wrist_image=/camera/wrist/color/image_overlay]
+                       observation/wrist_image=/camera/wrist/color/image_overlay/compressed]
         zero_service: /vt/zero

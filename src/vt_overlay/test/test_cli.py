@@ -27,9 +27,23 @@ def test_replay_one_input_one_variant_writes_out_itself(tmp_path: Path, capsys) 
     assert sheet is not None and sheet.shape[1] == 4 * (THUMB_WIDTH + GAP + ZOOM_SIDE) + 3 * GAP  # 4 samples + zooms
 
 
+@pytest.mark.parametrize(('flag', 'value', 'message'), [
+    ('--variant', 'arrows', 'argument --variant: arrows: not among multi_arrows'),
+    ('--variant', 'binbars,binbars', "argument --variant: 'binbars,binbars' repeats a variant"),
+    ('--jobs', '0', 'argument --jobs: 0 must be >= 1'),
+    ('--baseline-samples', '-1', 'argument --baseline-samples: -1 must be >= 0'),
+])
+def test_replay_bad_argument_values_exit_2_naming_the_flag(tmp_path: Path, capsys, flag: str, value: str,
+                                                           message: str) -> None:
+    args = {'--variant': 'binbars', '--jobs': '1', '--baseline-samples': '0', flag: value}
+    with pytest.raises(SystemExit) as info:
+        main(['replay', str(SAMPLE), '--rig', str(RIG), '-o', str(tmp_path / 'o'), *[x for kv in args.items() for x in kv]])
+    assert info.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / 'o').exists()
+
+
 def test_replay_bad_arguments(tmp_path: Path, capsys) -> None:
-    assert main(['replay', str(SAMPLE), '--rig', str(RIG), '--variant', 'arrows', '-o', str(tmp_path / 'o')]) == 1
-    assert "not among multi_arrows" in capsys.readouterr().err
     with pytest.raises(SystemExit) as info:
         main(['replay', str(SAMPLE), '--variant', 'binbars', '-o', str(tmp_path / 'o')])
     assert info.value.code == 2
@@ -63,7 +77,8 @@ def test_tune_lambda_proposes_a_value(capsys) -> None:
     assert main(['tune-lambda', str(SAMPLE), '--rig', str(RIG), '--pixels', '40']) == 0
     text = capsys.readouterr().out
     lam = float(text.split('\n  lambda: ')[1].split()[0])
-    assert 0.005 < lam < 0.5
+    assert lam == pytest.approx(0.0396, rel=0.02)  # README and the rig file: the external camera's 40 px arrow
+    assert '# from camera external' in text
     assert 'binbars: {height:' in text and '# camera wrist:' in text
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import textwrap
 from importlib import metadata
 
 import numpy as np
@@ -181,3 +182,63 @@ def test_silent_inputs_are_reported_once(bench_rig, caplog) -> None:
     warnings = [r.getMessage() for r in caplog.records if 'no message after 5 s' in r.getMessage()]
     assert len(warnings) == 1
     assert '/cam/front/image_raw' in warnings[0] and '/joint_states' in warnings[0] and '/vt/taxels' in warnings[0]
+
+
+def test_rejected_taxels_and_camera_info_recover_to_ok_with_counts(bench_rig) -> None:
+    """One malformed TaxelArray or CameraInfo is an ERROR until the next good one, and stays counted."""
+    from vt_msgs_py.convert import CameraIntrinsics, intrinsics_to_camera_info
+
+    g = Graph(bench_rig)
+    bad = numpy_to_taxels(np.zeros((2, 8, 3)), ['left', 'right'], True, 50 * MS)
+    bad.taxels_per_pad = 9  # 16 readings for 2 x 9: rejected by the converter
+    g.ex.inject('/vt/taxels', 'vt_msgs/msg/TaxelArray', bad, 50 * MS)
+    good_info = intrinsics_to_camera_info(CameraIntrinsics(640, 480, np.array([[500.0, 0, 320], [0, 520, 240], [0, 0, 1]]),
+                                                           np.zeros(5), 'plumb_bob', 'front'), 50 * MS)
+    bad_info = intrinsics_to_camera_info(CameraIntrinsics(640, 480, np.array([[500.0, 0, 320], [0, 520, 240], [0, 0, 1]]),
+                                                          np.zeros(5), 'plumb_bob', 'front'), 50 * MS)
+    bad_info.width = 0
+    g.ex.inject('/cam/front/camera_info', 'sensor_msgs/msg/CameraInfo', bad_info, 50 * MS)
+    g.ex.spin_for(1.2)
+    taxels, info = g.status('taxels'), g.status('camera_info front')
+    assert taxels.level == 2 and taxels.message.startswith('rejected a TaxelArray: ')
+    assert info.level == 2 and info.message.startswith('rejected a CameraInfo: CameraInfo.width')
+    for _ in range(3):
+        g.ex.inject('/cam/front/camera_info', 'sensor_msgs/msg/CameraInfo', good_info, g.ex.now_ns() + MS)
+        g.feed(g.ex.now_ns() + 20 * MS)
+    g.ex.spin_for(1.2)
+    taxels, info = g.status('taxels'), g.status('camera_info front')
+    assert taxels.level == 0 and taxels.message.startswith('TaxelArray accepted (1 rejected, the last: ')
+    assert {kv.key: kv.value for kv in taxels.values} == {'accepted': '3', 'rejected': '1'}
+    assert info.level == 0 and info.message.startswith('CameraInfo accepted (1 rejected, the last: CameraInfo.width')
+    assert {kv.key: kv.value for kv in info.values} == {'accepted': '3', 'rejected': '1'}
+    assert g.status('camera front').message == 'multi_arrows: drawn'
+
+
+def test_compressed_key_subscribes_a_compressed_image_outside_image_transport_naming(write_rig) -> None:
+    """Real recorders name CompressedImage topics freely (``/compressed_image``): the rig says what it is."""
+    cameras = textwrap.dedent('''\
+        cameras:
+          - name: side
+            image_topic: /side/compressed_image
+            compressed: true
+            intrinsics: {width: 320, height: 240, K: [250, 0, 160, 0, 250, 120, 0, 0, 1], D: []}
+            parent: base
+            xyz: [0, 0, 0]
+            rpy: [-1.5707963267948966, 0.0, -1.5707963267948966]
+        ''')
+    g = Graph(write_rig('compressed.yaml', cameras=cameras))
+    out: list = []
+    g.probe.create_subscription('sensor_msgs/msg/CompressedImage', '/side/image_overlay', out.append, SENSOR_DATA)
+    g.ex.inject('/joint_states', 'sensor_msgs/msg/JointState', dict_to_joint_state({'lift': 0.0}, 99 * MS), 99 * MS)
+    reading = np.zeros((2, 9, 3))
+    reading[:, :, 1] = 0.6
+    g.ex.inject('/vt/taxels', 'vt_msgs/msg/TaxelArray', numpy_to_taxels(reading, ['left', 'right'], True, 98 * MS), 98 * MS)
+    side = numpy_to_compressed(np.full((240, 320, 3), 60, np.uint8), 'png', 100 * MS, 'side', encoding='rgb8')
+    g.ex.inject('/side/compressed_image', 'sensor_msgs/msg/CompressedImage', side, 100 * MS)
+    g.ex.spin_for(1.0)
+    assert len(out) == 1 and (compressed_to_numpy(out[0]) != 60).any()
+    assert g.status('camera side').message == 'multi_arrows: drawn'
+    # without the key the name decides: an Image topic, and a CompressedImage on it is refused by the bus
+    g = Graph(write_rig('named.yaml', cameras=cameras.replace('    compressed: true\n', '')))
+    with pytest.raises(ConfigError, match='uses sensor_msgs/msg/CompressedImage but the topic carries sensor_msgs/msg/Image'):
+        g.ex.inject('/side/compressed_image', 'sensor_msgs/msg/CompressedImage', side, 100 * MS)

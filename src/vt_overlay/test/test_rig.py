@@ -128,3 +128,57 @@ def test_unreadable_or_invalid_yaml(tmp_path) -> None:
     binary.write_bytes(b'\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe')
     with pytest.raises(ConfigError, match=r'rig\.png: cannot read the rig file: not UTF-8 text'):
         load_rig(binary)
+
+
+def test_equidistant_intrinsics_load_and_project(write_rig) -> None:
+    """The README lists equidistant (fisheye) among the rig's distortion models, as CameraInfo carries it."""
+    cams = textwrap.dedent('''\
+        cameras:
+          - name: a
+            image_topic: /a/image_raw
+            intrinsics: {width: 640, height: 480, K: [500, 0, 320, 0, 520, 240, 0, 0, 1], D: [0.1, 0.01, 0, 0],
+                         distortion_model: equidistant}
+            parent: base
+            xyz: [0, 0, 0]
+            rpy: [0, 0, 0]
+        ''')
+    rig = load_rig(write_rig(cameras=cams))
+    assert rig.cameras[0].intrinsics.distortion_model == 'equidistant'
+    OverlayEngine(rig, RobotModel.from_file(rig.robot.urdf))  # the camera model accepts it too
+    with pytest.raises(ConfigError, match=r"cameras\[0\].intrinsics.distortion_model: 'fisheye' is not one of "
+                                          r'plumb_bob, rational_polynomial, equidistant, none'):
+        load_rig(write_rig(cameras=cams.replace('equidistant', 'fisheye')))
+
+
+CAMERA = '  - {{name: a, image_topic: {topic}, info_topic: /a/info, parent: base, xyz: [0, 0, 0], rpy: [0, 0, 0]{extra}}}\n'
+
+
+@pytest.mark.parametrize(('topic', 'extra', 'compressed'), [
+    ('/a/image_raw', '', False),
+    ('/a/image_raw/compressed', '', True),
+    ('/a/compressed_image', ', compressed: true', True),  # the real bags' name for a CompressedImage topic
+    ('/a/image_raw/compressed', ', compressed: false', False),
+])
+def test_compressed_key_defaults_from_the_topic_name(write_rig, topic: str, extra: str, compressed: bool) -> None:
+    cam = load_rig(write_rig(cameras='cameras:\n' + CAMERA.format(topic=topic, extra=extra))).cameras[0]
+    assert (cam.compressed, cam.compressed_given) == (compressed, bool(extra))
+    assert cam.msg_type == ('sensor_msgs/msg/CompressedImage' if compressed else 'sensor_msgs/msg/Image')
+    with pytest.raises(ConfigError, match=r"cameras\[0\].compressed: expected true or false, got 'yes'"):
+        load_rig(write_rig(cameras='cameras:\n' + CAMERA.format(topic=topic, extra=", compressed: 'yes'")))
+
+
+def test_unknown_keys_are_warned_of_naming_file_and_field(write_rig, caplog) -> None:
+    path = write_rig(overlay='overlay:\n  lamda: 0.04\n  binbars: {hieght: 0.2}\n',
+                     cameras='cameras:\n' + CAMERA.format(topic='/a/image_raw', extra=', info_topc: /a/x'))
+    with caplog.at_level('WARNING', logger='vt_overlay.rig'):
+        rig = load_rig(path)
+    assert rig.overlay.lambda_ == 0.02  # ignored, and now said so
+    warned = '\n'.join(caplog.messages)
+    assert 'rig.yaml: overlay.lamda: unknown key, ignored (known here: variant, sigma, lambda,' in warned
+    assert 'rig.yaml: overlay.binbars.hieght: unknown key, ignored' in warned
+    assert 'rig.yaml: cameras[0].info_topc: unknown key, ignored' in warned
+    assert len(caplog.messages) == 3
+    caplog.clear()
+    with caplog.at_level('WARNING', logger='vt_overlay.rig'):
+        load_rig(RIG)
+    assert caplog.messages == []  # the repo's rig uses the format's keys only

@@ -3,7 +3,8 @@
 ``ros2 run vt_overlay overlay_node --ros-args -p rig:=/path/to/xarm7_d435.yaml``
 
 Subscribes (best-effort, topic names from the rig file, remappable):
-  * ``<camera>.image_topic`` (sensor_msgs/Image, or CompressedImage for ``.../compressed``) and
+  * ``<camera>.image_topic`` (sensor_msgs/Image, or CompressedImage for ``.../compressed`` or the
+    camera's ``compressed: true``) and
     ``<camera>.info_topic`` (sensor_msgs/CameraInfo) for every camera;
   * ``robot.joint_state_topic`` (sensor_msgs/JointState; arm and gripper may come separately);
   * ``sensor.taxel_topic`` (vt_msgs/TaxelArray, normalized);
@@ -16,7 +17,8 @@ Publishes (reliable, keep-last 5):
   * ``tac_view_topic`` (sensor_msgs/Image rgb8, Tac-View) when ``tac_view`` is set, once per
     frame of the rig's first camera;
   * ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): per camera, what happened to the last
-    frame and the counters.
+    frame and the counters; for ``taxels`` and each ``camera_info <camera>``, ERROR for a
+    rejected message and OK again with the next good one, with accepted/rejected counts.
 
 Parameters: see :class:`Params` (``variant``, ``sigma``, ``lambda``, ``alpha`` and ``threshold``
 default to the rig file's ``overlay`` block and change at runtime).
@@ -133,6 +135,10 @@ class OverlayNode:
         self.counts = {cam.name: dict.fromkeys(('frames', 'drawn', 'markers_only', 'unchanged', 'dropped', 'failures'), 0)
                        for cam in self.rig.cameras}
         self.diagnostics = DiagnosticsPublisher(ctx, 'vt_overlay', self.params.diagnostics_period)
+        #: per input status (``taxels``, ``camera_info <camera>``): messages accepted and rejected
+        self.input_counts = {name: {'accepted': 0, 'rejected': 0}
+                             for name in ['taxels'] + [f'camera_info {c.name}' for c in self.rig.cameras if c.info_topic]}
+        self._last_rejection: dict[str, str] = {}
         self.tac_view: TacView | None = None
         self._tac_pub = None
         if self.params.tac_view:
@@ -181,8 +187,23 @@ class OverlayNode:
         try:
             self.engine.add_taxels(taxels_to_numpy(msg))
         except VtError as exc:
-            self.diagnostics.update('taxels', 'ERROR', f'rejected a TaxelArray: {exc}')
+            self._rejected('taxels', 'TaxelArray', str(exc))
             self.log.warning(f'rejected a TaxelArray: {exc}', throttle_duration_sec=5.0)
+            return
+        self._accepted('taxels', 'TaxelArray')
+
+    def _accepted(self, name: str, what: str) -> None:
+        """A good message on input ``name``: its status is OK again (a fault survived is history, in the counts)."""
+        counts = self.input_counts[name]
+        counts['accepted'] += 1
+        last = f' ({counts["rejected"]} rejected, the last: {self._last_rejection[name]})' if counts['rejected'] else ''
+        self.diagnostics.update(name, 'OK', f'{what} accepted{last}', counts)
+
+    def _rejected(self, name: str, what: str, reason: str) -> None:
+        counts = self.input_counts[name]
+        counts['rejected'] += 1
+        self._last_rejection[name] = reason
+        self.diagnostics.update(name, 'ERROR', f'rejected a {what}: {reason}', counts)
 
     def _on_description(self, msg: Any) -> None:
         try:
@@ -198,8 +219,10 @@ class OverlayNode:
             try:
                 self.engine.set_intrinsics(cam.name, camera_info_to_intrinsics(msg))
             except VtError as exc:
-                self.diagnostics.update(f'camera_info {cam.name}', 'ERROR', str(exc))
+                self._rejected(f'camera_info {cam.name}', 'CameraInfo', str(exc))
                 self.log.warning(f'camera {cam.name!r}: bad CameraInfo: {exc}', throttle_duration_sec=5.0)
+                return
+            self._accepted(f'camera_info {cam.name}', 'CameraInfo')
         return on_info
 
     def _image_callback(self, cam: CameraConfig) -> Any:

@@ -3,7 +3,10 @@
 One input is read once, streaming in log-time order, and written to one rosbag2 folder per
 requested variant: every input message is copied through unchanged (``write_raw``), and after
 each camera frame its overlay (the rig camera's ``overlay_topic``, same type and encoding) is
-inserted at the frame's log time, plus ``/vt/tac_view`` when the rig asks for it. What is drawn,
+inserted at the frame's log time, plus ``/vt/tac_view`` when the rig asks for it. A recording
+that already holds overlay topics (the live node's, recorded with everything else) does not get
+them copied: every variant's output carries only its own rendering, one per frame, and each such
+topic is warned of and counted (``ReplayStats.replaced``). What is drawn,
 and when, is :class:`vt_overlay.frame_stream.FrameStream`'s (the taxel source of
 :mod:`vt_overlay.replay_source`, the release rule, the rendering; the dataset exporter draws
 through the same stream): this module adds the bags, the counts and the contact-sheet samples.
@@ -17,12 +20,13 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-from collections.abc import Callable, Iterable, Iterator
+import logging
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
 
-from vt_msgs_py.bag import BagMessage, BagWriter, bag_info, open_bag
+from vt_msgs_py.bag import BagMessage, BagWriter, TopicInfo, bag_info, open_bag
 from vt_msgs_py.errors import BagError, ConfigError
 from vt_msgs_py.typestore import serialize
 from vt_overlay.frame_stream import (
@@ -35,8 +39,10 @@ from vt_overlay.frame_stream import (
 )
 from vt_overlay.overlay_engine import FrameStatus
 from vt_overlay.preview import Preview, PreviewPicker, crop_box, make_preview, to_rgb
-from vt_overlay.replay_source import check_topics, robot_model, taxel_source
-from vt_overlay.rig import load_rig
+from vt_overlay.replay_source import check_topics, recorded_cameras, robot_model, taxel_source
+from vt_overlay.rig import Rig, load_rig
+
+_log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,7 +54,7 @@ class ReplayJob:
     rig: Path
     scale: Path | None = None
     baseline_samples: int = 0
-    preview_frames: int = 0  # sample frames of the first camera kept for the contact sheet
+    preview_frames: int = 0  # sample frames of the first rig camera in the input kept for the contact sheet
     jpeg_quality: int = JPEG_QUALITY
     compression: str = 'zstd'
     #: chunk size of the outputs, bytes; 0: 1.5 x the largest camera frame (at least 1 MiB), so that
@@ -67,12 +73,16 @@ class ReplayStats:
     unchanged: int = 0
     failures: int = 0
     reasons: collections.Counter[str] = dataclasses.field(default_factory=collections.Counter)
-    #: variant -> sample frames of the first camera (full view and zoom, :mod:`vt_overlay.preview`)
+    #: variant -> sample frames of ``preview_camera`` (full view and zoom, :mod:`vt_overlay.preview`)
     previews: dict[str, list[Preview]] = dataclasses.field(default_factory=dict)
+    #: the camera sampled for the contact sheet: the rig's first camera with frames in the input ('' if none)
+    preview_camera: str = ''
     #: log time of the input's first message (the contact sheet writes times since then)
     start_ns: int = 0
     #: most messages held at once waiting for a frame's later samples (streaming: stays small)
     max_pending: int = 0
+    #: recorded overlay topics left out of the copy (replaced by this replay's rendering) -> messages
+    replaced: dict[str, int] = dataclasses.field(default_factory=dict)
 
 
 def input_name(path: Path) -> str:
@@ -96,19 +106,25 @@ class Replayer:
     def __init__(self, job: ReplayJob, progress: Callable[[int], None] | None = None) -> None:
         self.job = job
         self.progress = progress
-        self.rig = load_rig(job.rig)
-        robot = robot_model(self.rig)
         self.info = bag_info(job.input)
+        self.rig = recorded_cameras(load_rig(job.rig), self.info.topics, str(job.input))
+        robot = robot_model(self.rig)
         check_topics(self.rig, self.info.topics, str(job.input))
         self.stats = ReplayStats(str(job.input))
+        self.stats.replaced = recorded_overlays(self.rig, self.info.topics, str(job.input))
+        #: the topics read and copied (``None``: all of them); decided once, the reader filters
+        self._copied = [t for t in self.info.topics if t not in self.stats.replaced] if self.stats.replaced else None
         source = taxel_source(self.rig, self.info.topics, str(job.input), job.scale, job.baseline_samples)
         self.stream = FrameStream(self.rig, robot, source, self.rig.overlay.tac_view, job.jpeg_quality)
         self.engine = self.stream.engine
-        first = self.rig.cameras[0]
-        count = self.info.topics[first.image_topic].count if first.image_topic in self.info.topics else 0
+        topics = self.info.topics
+        self._preview_cam = next((c for c in self.rig.cameras if c.image_topic in topics and topics[c.image_topic].count),
+                                 None)
+        count = topics[self._preview_cam.image_topic].count if self._preview_cam is not None else 0
         self.picker = PreviewPicker(job.preview_frames, count) if job.preview_frames and count else None
+        self.stats.preview_camera = self._preview_cam.name if self._preview_cam is not None else ''
         self.stats.start_ns = self.info.start_ns
-        self._first_frames = 0
+        self._sampled_frames = 0
 
     # --- streaming ------------------------------------------------------------------------------
     def run(self) -> ReplayStats:
@@ -118,7 +134,7 @@ class Replayer:
         try:
             for writer in writers.values():
                 self._declare(writer)
-            for msg, frame in self.stream.release(self._counted(open_bag(self.job.input))):
+            for msg, frame in self.stream.release(self._counted(open_bag(self.job.input, self._copied))):
                 for writer in writers.values():
                     writer.write_raw(msg.topic, msg.msgtype, msg.data, msg.log_time_ns, msg.publish_time_ns)
                 if frame is not None:
@@ -131,8 +147,8 @@ class Replayer:
         self.stats.reasons.update(self.stream.failures)
         if self.picker is not None:
             self.stats.previews = self.picker.previews()
-        if self.progress is not None:
-            self.progress(self.stats.messages % 64)
+        if self.progress is not None:  # the rest, and the recorded overlays never read
+            self.progress(self.stats.messages % 64 + sum(self.stats.replaced.values()))
         return self.stats
 
     def _counted(self, messages: Iterable[BagMessage]) -> Iterator[BagMessage]:
@@ -154,7 +170,8 @@ class Replayer:
 
     def _declare(self, writer: BagWriter) -> None:
         for topic, info in self.info.topics.items():
-            writer.add_topic(topic, info.msgtype, info.qos or None)
+            if topic not in self.stats.replaced:
+                writer.add_topic(topic, info.msgtype, info.qos or None)
         for cam in self.rig.cameras:
             if cam.image_topic in self.info.topics:
                 writer.add_topic(cam.overlay_topic, cam.msg_type)
@@ -164,8 +181,8 @@ class Replayer:
     # --- frames ---------------------------------------------------------------------------------
     def _render(self, frame: PendingFrame, writers: dict[str, BagWriter]) -> None:
         cam, msg = frame.camera, frame.msg
-        first = cam is self.rig.cameras[0]
-        slot, box = self._preview_slot(frame) if first and self.picker is not None else (None, None)
+        sampled = cam is self._preview_cam and self.picker is not None
+        slot, box = self._preview_slot(frame) if sampled else (None, None)
         for variant, writer in writers.items():
             self.stats.frames += 1
             if frame.cdr is not None:  # a raw Image: drawn on the writer's copy of the frame, in its chunk
@@ -177,8 +194,9 @@ class Replayer:
                 self._account(rendered, variant, slot, box)
                 assert rendered.data is not None  # encode=True
                 writer.write_raw(cam.overlay_topic, msg.msgtype, rendered.data, msg.log_time_ns, msg.publish_time_ns)
-        if first:
-            self._first_frames += 1
+        if sampled:
+            self._sampled_frames += 1
+        if cam is self.rig.cameras[0]:
             tac = self.stream.tac_view(frame)
             if tac is not None:
                 data = serialize(tac_view_message(tac, frame.stamp_ns))
@@ -206,11 +224,11 @@ class Replayer:
             self.stats.reasons[status.reason.split(':')[0]] += 1
 
     def _preview_slot(self, frame: PendingFrame) -> tuple[int | None, tuple[int, int, int, int] | None]:
-        """Whether this first-camera frame becomes a contact-sheet sample, and its zoom box."""
+        """Whether this frame of the sampled camera becomes a contact-sheet sample, and its zoom box."""
         assert self.picker is not None
         readings, _ = self.engine.readings_at(frame.stamp_ns)
         contact = 0.0 if readings is None else float(np.linalg.norm(readings.mean(axis=1), axis=-1).max())
-        slot = self.picker.offer(self._first_frames, contact if contact > self.rig.overlay.threshold else 0.0)
+        slot = self.picker.offer(self._sampled_frames, contact if contact > self.rig.overlay.threshold else 0.0)
         if slot is None:
             return None, None
         width, height = frame.size()
@@ -222,6 +240,30 @@ class Replayer:
         """RGB of a drawn frame (or of the unchanged input)."""
         assert rendered.pixels is not None
         return to_rgb(rendered.pixels, rendered.encoding)
+
+
+def recorded_overlays(rig: Rig, topics: Mapping[str, TopicInfo], source: str) -> dict[str, int]:
+    """The recording's topics that are this replay's outputs (a camera's ``overlay_topic``, ``/vt/tac_view``).
+
+    They were drawn live, in whatever variant the node ran (``vt-graph run --record`` and the sim
+    demo record every topic); copied beside the replayed rendering, each frame would appear twice
+    on one topic, in two variants, silently corrupting a variant's training data. They are left
+    out, each warned of.
+
+    :return: topic -> recorded message count.
+    """
+    outputs = {cam.overlay_topic: cam for cam in rig.cameras}
+    replaced = {}
+    for topic, info in topics.items():
+        if topic in outputs or topic == TAC_VIEW_TOPIC:
+            cam = outputs.get(topic)
+            # the Tac-View is drawn at the first camera's frames
+            drawn = (cam or rig.cameras[0]).image_topic in topics and (cam is not None or rig.overlay.tac_view)
+            _log.warning('%s: %s: recorded overlay %s (%d messages not copied)', source, topic,
+                         'replaced by the replayed variant' if drawn else
+                         'dropped: this replay does not draw it (nothing to redraw it from)', info.count)
+            replaced[topic] = info.count
+    return replaced
 
 
 def replay_job(job: ReplayJob, progress: Callable[[int], None] | None = None) -> ReplayStats:

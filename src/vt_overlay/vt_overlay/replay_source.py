@@ -10,7 +10,9 @@ first ``baseline_samples`` raw samples (never drawn); a recording with no taxels
 with position markers only, and one with only raw taxels and no scale file anywhere is refused.
 A recording that holds none of the rig's cameras is refused too, naming the image topics it has
 (a rig written for other topic names would otherwise give a copy with nothing drawn), and every
-other rig topic it lacks is warned of.
+other rig topic it lacks is warned of. Each camera's message type is the recording's
+(:func:`recorded_cameras`), so a CompressedImage topic outside image_transport naming
+(``/compressed_image``) is drawn as one.
 """
 
 from __future__ import annotations
@@ -66,12 +68,14 @@ def taxel_source(rig: Rig, topics: Collection[str], source: str, scale: str | Pa
     :raises ConfigError: only raw taxels and no scale file anywhere.
     """
     topic = taxel_topic or rig.sensor.taxel_topic
-    if topic in topics and not scale:
-        return TaxelSource(topic)
     raw = topic if topic.endswith('/raw') else f'{topic}/raw'
+    if topic in topics and (not scale or raw not in topics):
+        if baseline_samples:  # the driver subtracted its baseline already
+            _log.warning('%s: --baseline-samples %d is not used: the recording\'s normalized %s is drawn '
+                         '(give --scale FILE to normalize %s with a baseline instead)', source, baseline_samples,
+                         topic, raw)
+        return TaxelSource(topic)
     if raw not in topics:
-        if topic in topics:
-            return TaxelSource(topic)
         _log.warning('%s: no %s or %s: frames get position markers only', source, topic, raw)
         return TaxelSource(None)
     scale_file = scale or rig.sensor.scale_file
@@ -84,6 +88,38 @@ def taxel_source(rig: Rig, topics: Collection[str], source: str, scale: str | Pa
 
 
 _IMAGE_TYPES = ('sensor_msgs/msg/Image', 'sensor_msgs/msg/CompressedImage')
+
+
+def recorded_cameras(rig: Rig, topics: Mapping[str, TopicInfo], source: str) -> Rig:
+    """``rig`` with each camera's input type (``compressed``) taken from the recording's topic.
+
+    The rig's own type comes from the topic name (``.../compressed``) unless the rig file sets
+    ``cameras[].compressed``; real recordings name CompressedImage topics freely
+    (``/compressed_image``), and decoding one as the other type fails on every frame, so the
+    recording decides, once per topic. A camera not in the recording keeps the rig's type.
+
+    :param topics: the recording's topics (:func:`vt_msgs_py.bag.bag_info`).
+    :param source: the recording, named in the errors.
+    :raises ConfigError: a camera topic that is not an image, or whose recorded type contradicts
+        the rig file's explicit ``compressed`` (naming the camera, the topic and both types).
+    """
+    cameras = []
+    for i, cam in enumerate(rig.cameras):
+        info = topics.get(cam.image_topic)
+        if info is not None and info.msgtype != cam.msg_type:
+            field = f'cameras[{i}].image_topic'
+            if info.msgtype not in _IMAGE_TYPES:
+                raise ConfigError(source, field, f'camera {cam.name!r}: {cam.image_topic} is {info.msgtype} in the '
+                                                 'recording, not an Image or CompressedImage')
+            if cam.compressed_given:
+                raise ConfigError(source, field, f'camera {cam.name!r}: {cam.image_topic} is {info.msgtype} in the '
+                                                 f'recording, but {rig.source.name} sets cameras[{i}].compressed: '
+                                                 f'{str(cam.compressed).lower()} ({cam.msg_type})')
+            _log.info('%s: camera %r: %s is %s in the recording: drawn as that', source, cam.name,
+                      cam.image_topic, info.msgtype)
+            cam = dataclasses.replace(cam, compressed=info.msgtype == _IMAGE_TYPES[1])
+        cameras.append(cam)
+    return dataclasses.replace(rig, cameras=tuple(cameras))
 
 
 def check_topics(rig: Rig, topics: Mapping[str, TopicInfo], source: str) -> None:

@@ -4,6 +4,7 @@ Everything geometric the overlay knows about the hardware comes from here: which
 pad sits on which link, how chip axes map to pad axes, where each camera is and what its
 intrinsics are. A wrong file fails once, at load, with the file, the field and the value
 (``rig.yaml: cameras[1].parent: 'link_eef2' is not a URDF link``); paths are relative to the file.
+A key outside the format is warned of, naming file and field (a typo would silently mean the default).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from vt_overlay.geometry import pose_matrix
 from vt_overlay.rig_fields import FieldReader, parse_axes, parse_color
 
 VARIANTS = ('multi_arrows', 'avg_arrow', 'binbars', 'position_only', 'binary_1x', 'binary_9x', 'none')
-DISTORTION_MODELS = ('plumb_bob', 'rational_polynomial', 'none', '')
+DISTORTION_MODELS = ('plumb_bob', 'rational_polynomial', 'equidistant', 'none', '')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,11 +96,12 @@ class CameraConfig:
     parent: str
     xyz: tuple[float, float, float]
     rpy: tuple[float, float, float]
-
-    @property
-    def compressed(self) -> bool:
-        """image_transport naming: ``.../compressed`` carries sensor_msgs/CompressedImage."""
-        return self.image_topic.rstrip('/').endswith('/compressed')
+    #: the input is sensor_msgs/CompressedImage: the rig's ``compressed`` key, else image_transport
+    #: naming (``.../compressed``); replay takes it from the recording instead
+    #: (:func:`vt_overlay.replay_source.recorded_cameras`).
+    compressed: bool = False
+    #: ``compressed`` is written in the rig file: a recording of the other type is then an error.
+    compressed_given: bool = False
 
     @property
     def msg_type(self) -> str:
@@ -177,6 +179,7 @@ def overlay_topic_for(image_topic: str) -> str:
 
 def _parse_layout(sensor: FieldReader) -> tuple[np.ndarray, int | None, int | None]:
     layout = sensor.sub('layout', required=True)
+    layout.warn_unknown(('positions',) if layout.has('positions') else ('rows', 'cols', 'pitch'))
     if layout.has('positions'):
         raw = layout.data['positions']
         try:
@@ -196,6 +199,7 @@ def _parse_layout(sensor: FieldReader) -> tuple[np.ndarray, int | None, int | No
 
 
 def _parse_intrinsics(reader: FieldReader) -> RigIntrinsics:
+    reader.warn_unknown(('width', 'height', 'K', 'D', 'distortion_model'))
     width, height = reader.integer('width'), reader.integer('height')
     k_raw = reader.data.get('K')
     try:
@@ -219,7 +223,9 @@ def parse_rig(data: Any, source: Path) -> Rig:
     """Build a :class:`Rig` from parsed YAML; ``source`` names the file and anchors relative paths."""
     name, base = source.name, source.parent
     top = FieldReader(name, data, '')
+    top.warn_unknown(('robot', 'sensor', 'cameras', 'overlay'))
     robot_r = top.sub('robot', required=True)
+    robot_r.warn_unknown(('urdf', 'robot_description', 'base_frame', 'joint_state_topic', 'joint_names'))
     if robot_r.has('urdf') == robot_r.has('robot_description'):
         raise robot_r.fail('urdf', 'give exactly one of urdf (a file) or robot_description (a topic)')
     urdf = robot_r.path_value('urdf', base) if robot_r.has('urdf') else None
@@ -237,6 +243,7 @@ def parse_rig(data: Any, source: Path) -> Rig:
     )
 
     sensor_r = top.sub('sensor', required=True)
+    sensor_r.warn_unknown(('taxel_topic', 'scale_file', 'layout', 'pads'))
     positions, rows, cols = _parse_layout(sensor_r)
     pads_raw = sensor_r.data.get('pads')
     if not isinstance(pads_raw, list) or not pads_raw:
@@ -244,6 +251,7 @@ def parse_rig(data: Any, source: Path) -> Rig:
     pads = []
     for i, raw in enumerate(pads_raw):
         pad_r = FieldReader(name, raw, f'sensor.pads[{i}]')
+        pad_r.warn_unknown(('name', 'link', 'xyz', 'rpy', 'color', 'axes'))
         pads.append(
             PadConfig(
                 name=pad_r.text('name'),
@@ -272,6 +280,8 @@ def parse_rig(data: Any, source: Path) -> Rig:
     cameras = []
     for i, raw in enumerate(cameras_raw):
         cam_r = FieldReader(name, raw, f'cameras[{i}]')
+        cam_r.warn_unknown(('name', 'image_topic', 'info_topic', 'intrinsics', 'overlay_topic', 'parent', 'xyz', 'rpy',
+                            'compressed'))
         image_topic = cam_r.text('image_topic')
         info_topic = cam_r.opt_text('info_topic')
         intrinsics = _parse_intrinsics(cam_r.sub('intrinsics')) if cam_r.has('intrinsics') else None
@@ -287,6 +297,8 @@ def parse_rig(data: Any, source: Path) -> Rig:
                 parent=cam_r.text('parent'),
                 xyz=cam_r.vector('xyz', 3),  # type: ignore[arg-type]
                 rpy=cam_r.vector('rpy', 3),  # type: ignore[arg-type]
+                compressed=cam_r.flag('compressed', image_topic.rstrip('/').endswith('/compressed')),
+                compressed_given=cam_r.has('compressed'),
             )
         )
     cam_names = [c.name for c in cameras]
@@ -297,10 +309,12 @@ def parse_rig(data: Any, source: Path) -> Rig:
         raise top.fail('cameras', f'overlay topics must be distinct from each other and the inputs, got {topics!r}')
 
     ov = top.sub('overlay')
+    ov.warn_unknown(('variant', 'sigma', 'lambda', 'alpha', 'threshold', 'binbars', 'tac_view'))
     variant = ov.text('variant', 'avg_arrow')
     if variant not in VARIANTS:
         raise ov.fail('variant', f'{variant!r} is not one of {", ".join(VARIANTS)}')
     bars = ov.sub('binbars')
+    bars.warn_unknown(('x', 'y', 'width', 'height'))
     overlay = OverlayConfig(
         variant=variant,
         sigma=ov.number('sigma', 1.0, low=1e-6),

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import logging
 import math
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from vt_msgs_py.errors import ConfigError
+
+_log = logging.getLogger('vt_overlay.rig')
 
 
 class FieldReader:
@@ -19,6 +23,18 @@ class FieldReader:
         if not isinstance(data, dict):
             raise ConfigError(source, path or '(top level)', f'expected a mapping, got {data!r}')
         self.data = data
+
+    def warn_unknown(self, known: Iterable[str]) -> None:
+        """Warn of every key outside this block's schema, naming file and field.
+
+        A misspelt key (``lamda``, ``info_topc``) would otherwise be ignored and its default used
+        without a word. A warning, not an error: files written for a later version still load.
+        """
+        names = tuple(known)
+        for key in self.data:
+            if key not in names:
+                _log.warning('%s: %s: unknown key, ignored (known here: %s)', self.source, self.field(str(key)),
+                             ', '.join(names))
 
     def field(self, key: str) -> str:
         return f'{self.path}.{key}' if self.path else key

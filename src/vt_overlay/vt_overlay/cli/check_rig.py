@@ -6,7 +6,7 @@ towards the grasped object), 2 cm long, and every taxel carries its index i = r 
 the pad's colour. The first frame of each camera with joint states around it is used; each
 camera gets one row of the PNG: the frame, and beside it a zoom onto the pads, magnified until
 the indices of neighbouring taxels can be read (a 640x480 external view shows a pad a few dozen
-pixels wide). Exit status 3 when a taxel lies outside an image or behind a camera (the PNG is
+pixels wide). Each camera topic is decoded as the type the recording gives it. Exit status 3 when a taxel lies outside an image or behind a camera (the PNG is
 still written).
 
 Example:
@@ -24,7 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vt_msgs_py.bag import open_bag
+from vt_msgs_py.bag import bag_info, open_bag
 from vt_msgs_py.convert import camera_info_to_intrinsics
 from vt_msgs_py.errors import VtError
 from vt_overlay.canvas import Canvas, Layer
@@ -33,6 +33,7 @@ from vt_overlay.image_io import decode_frame
 from vt_overlay.kinematics import JointStateError, RobotModel
 from vt_overlay.overlay_engine import OverlayEngine
 from vt_overlay.preview import crop_box, to_rgb
+from vt_overlay.replay_source import recorded_cameras
 from vt_overlay.rig import Rig, load_rig
 
 SUMMARY = "draw pad axes and taxel indices on a recorded frame of every camera"
@@ -139,7 +140,7 @@ def draw_check(engine: OverlayEngine, rig: Rig, camera: str, pixels: np.ndarray,
 
 def run(args: argparse.Namespace) -> int:
     cfg = CheckRigConfig(args.bag, args.rig, args.output)
-    rig = load_rig(cfg.rig)
+    rig = recorded_cameras(load_rig(cfg.rig), bag_info(cfg.bag).topics, str(cfg.bag))
     if rig.robot.urdf is None:
         raise VtError(f'{rig.source.name}: robot.urdf: check-rig needs a URDF file')
     engine = OverlayEngine(rig, RobotModel.from_file(rig.robot.urdf))

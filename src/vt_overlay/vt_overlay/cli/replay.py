@@ -17,16 +17,19 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import logging
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from vt_msgs_py.errors import ConfigError
 from vt_overlay.contact_sheet import contact_sheet, write_png
 from vt_overlay.replay import ReplayJob, ReplayStats, output_folders
 from vt_overlay.replay_runner import ReplayBatchError, run_replay
-from vt_overlay.rig import VARIANTS
+from vt_overlay.rig import VARIANTS, load_rig
 
+_log = logging.getLogger(__name__)
 SUMMARY = 'render overlays into copies of recordings (every variant, every camera)'
 
 
@@ -43,31 +46,50 @@ class ReplayConfig:
     preview_frames: int = 4
 
 
+def variant_list(text: str) -> list[str]:
+    """``--variant``: comma-separated, each one of :data:`~vt_overlay.rig.VARIANTS`, none twice (argparse type)."""
+    variants = [v.strip() for v in text.split(',') if v.strip()]
+    bad = [v for v in variants if v not in VARIANTS]
+    if not variants or bad:
+        raise argparse.ArgumentTypeError(f'{", ".join(bad) or repr(text)}: not among {", ".join(VARIANTS)}')
+    if len(set(variants)) != len(variants):
+        raise argparse.ArgumentTypeError(f'{text!r} repeats a variant')
+    return variants
+
+
+def at_least(low: int) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``low`` (argparse names the flag and exits 2 otherwise)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f'{value} must be >= {low}')
+        return value
+    return parse
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('inputs', nargs='+', type=Path, metavar='IN', help='rosbag2 folders or .mcap files to replay')
     parser.add_argument('--rig', type=Path, required=True, help='rig YAML: robot, pads, cameras (e.g. config/rig/xarm7_d435.yaml)')
-    parser.add_argument('--variant', required=True,
+    parser.add_argument('--variant', required=True, type=variant_list,
                         help=f'comma-separated variants to render, of: {", ".join(VARIANTS)}')
     parser.add_argument('-o', '--output', type=Path, required=True,
                         help='output bag (one input, one variant) or folder of <variant>/<input name>/ bags; must not exist')
     parser.add_argument('--scale', type=Path, help='scale file for normalizing /vt/taxels/raw (default: the rig\'s sensor.scale_file)')
-    parser.add_argument('--baseline-samples', type=int, default=0, metavar='K',
+    parser.add_argument('--baseline-samples', type=at_least(0), default=0, metavar='K',
                         help='subtract the mean of the first K raw samples of each input (recordings without a baseline); default 0')
-    parser.add_argument('--preview', type=Path, metavar='PNG', help='also write a contact sheet of sample frames per variant (first input, first camera)')
-    parser.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
+    parser.add_argument('--preview', type=Path, metavar='PNG',
+                        help='also write a contact sheet of sample frames per variant (the first input, its first '
+                             'rig camera with frames)')
+    parser.add_argument('--jobs', type=at_least(1), default=os.cpu_count() or 1, metavar='N',
                         help='worker processes across inputs (default: all cores)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
 
 
 def config_from(args: argparse.Namespace) -> ReplayConfig:
-    variants = [v.strip() for v in args.variant.split(',') if v.strip()]
-    bad = [v for v in variants if v not in VARIANTS]
-    if not variants or bad:
-        raise ConfigError('--variant', '', f'{bad or args.variant!r} not among {", ".join(VARIANTS)}')
-    if len(set(variants)) != len(variants):
-        raise ConfigError('--variant', '', f'{variants} repeats a variant')
-    if args.baseline_samples < 0 or args.jobs < 1:
-        raise ConfigError('arguments', '--baseline-samples/--jobs', 'must be >= 0 and >= 1')
+    variants = list(args.variant)  # checked by the parser (variant_list)
     if args.output.exists() and any(args.output.iterdir()):
         raise ConfigError(str(args.output), '-o', 'exists and is not empty')
     return ReplayConfig(list(args.inputs), args.rig, variants, args.output, args.scale, args.baseline_samples,
@@ -77,9 +99,11 @@ def config_from(args: argparse.Namespace) -> ReplayConfig:
 def _summarize(stats: list[ReplayStats]) -> None:
     for s in stats:
         reasons = '; '.join(f'{r} x{n}' for r, n in s.reasons.most_common(3))
+        replaced = ', '.join(f'{t} x{n}' for t, n in s.replaced.items())
         sys.stdout.write(
             f'{s.input}: {s.messages} messages, {s.frames} frames rendered: {s.drawn} drawn, {s.markers_only} markers only,'
-            f' {s.unchanged} unchanged, {s.failures} failures' + (f' ({reasons})' if reasons else '') + '\n'
+            f' {s.unchanged} unchanged, {s.failures} failures' + (f' ({reasons})' if reasons else '')
+            + (f'; recorded overlays replaced, not copied: {replaced}' if replaced else '') + '\n'
         )
 
 
@@ -97,6 +121,12 @@ def run(args: argparse.Namespace) -> int:
         raise
     _summarize(stats)
     if cfg.preview is not None:
-        write_png(cfg.preview, contact_sheet(stats[0].previews, stats[0].start_ns))
-        sys.stdout.write(f'preview: {cfg.preview}\n')
+        first = stats[0]
+        if any(first.previews.values()):
+            write_png(cfg.preview, contact_sheet(first.previews, first.start_ns))
+            sys.stdout.write(f'preview: {cfg.preview}\n')
+        else:  # the bags are written: a missing sheet is no reason to fail them
+            why = (f'no sample frame of camera {first.preview_camera!r} could be drawn' if first.preview_camera else
+                   f'none of the rig cameras {[c.name for c in load_rig(cfg.rig).cameras]} has frames there')
+            _log.warning('--preview: %s in %s: %s not written', why, first.input, cfg.preview)
     return 0

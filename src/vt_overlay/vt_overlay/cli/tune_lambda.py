@@ -26,11 +26,12 @@ import numpy as np
 from vt_msgs_py.bag import bag_info, open_bag
 from vt_msgs_py.convert import camera_info_to_intrinsics
 from vt_msgs_py.errors import VtError
+from vt_overlay.cli.replay import at_least
 from vt_overlay.fast_cdr import recorded_joints, recorded_taxels
 from vt_overlay.kinematics import JointStateError, RobotModel
 from vt_overlay.normalize import Normalizer
 from vt_overlay.overlay_engine import OverlayEngine
-from vt_overlay.replay_source import taxel_source
+from vt_overlay.replay_source import recorded_cameras, taxel_source
 from vt_overlay.rig import Rig, load_rig
 
 SUMMARY = 'propose lambda and the binbars scale from recordings'
@@ -44,6 +45,7 @@ class TuneConfig:
     rig: Path
     pixels: float
     scale: Path | None
+    baseline_samples: int = 0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -51,11 +53,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rig', type=Path, required=True, help='rig YAML (pads, cameras, threshold)')
     parser.add_argument('--pixels', type=float, default=40.0, help='on-screen length of a typical contact arrow (default 40)')
     parser.add_argument('--scale', type=Path, help='scale file for recordings with only /vt/taxels/raw')
+    parser.add_argument('--baseline-samples', type=at_least(0), default=0, metavar='K',
+                        help='subtract the mean of the first K raw samples of each recording (raw recordings '
+                             'without a baseline, as for replay); default 0')
 
 
-def _taxel_source(rig: Rig, bag: Path, scale: Path | None) -> tuple[str, Normalizer | None]:
-    """Replay's taxel source (:func:`vt_overlay.replay_source.taxel_source`); tuning needs taxels."""
-    source = taxel_source(rig, bag_info(bag).topics, str(bag), scale)
+def _taxel_source(rig: Rig, bag: Path, scale: Path | None, baseline_samples: int = 0) -> tuple[str, Normalizer | None]:
+    """Replay's taxel source (:func:`vt_overlay.replay_source.taxel_source`); tuning needs taxels.
+
+    The recording's camera types are checked against the rig's too (as replay does), so a rig
+    that replay would refuse is not tuned either.
+    """
+    topics = bag_info(bag).topics
+    recorded_cameras(rig, topics, str(bag))
+    source = taxel_source(rig, topics, str(bag), scale, baseline_samples)
     if source.topic is None:
         raise VtError(f'{bag}: no {rig.sensor.taxel_topic} (or its /raw with a scale file) to tune from')
     return source.topic, source.normalizer()
@@ -72,7 +83,7 @@ def collect(cfg: TuneConfig, rig: Rig) -> tuple[np.ndarray, np.ndarray, dict[str
     infos = {cam.info_topic: cam for cam in rig.cameras if cam.info_topic}
     for bag in cfg.bags:
         engine = OverlayEngine(rig, robot)
-        topic, normalizer = _taxel_source(rig, bag, cfg.scale)
+        topic, normalizer = _taxel_source(rig, bag, cfg.scale, cfg.baseline_samples)
         joint_messages = 0
         for msg in open_bag(bag):
             if msg.topic == topic:
@@ -115,7 +126,7 @@ def _depths(engine: OverlayEngine, rig: Rig, stamp_ns: int, depths: dict[str, li
 
 
 def run(args: argparse.Namespace) -> int:
-    cfg = TuneConfig(list(args.bags), args.rig, float(args.pixels), args.scale)
+    cfg = TuneConfig(list(args.bags), args.rig, float(args.pixels), args.scale, args.baseline_samples)
     if not cfg.pixels > 0:
         raise VtError(f'--pixels: {cfg.pixels} must be positive')
     rig = load_rig(cfg.rig)
