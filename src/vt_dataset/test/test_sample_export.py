@@ -135,3 +135,34 @@ def test_a_camera_frame_that_cannot_be_read_is_named_in_the_failure(tmp_path: Pa
         export([broken], dataclasses.replace(OPTIONS, variants=('avg_arrow',), fmt='npz'), tmp_path / 'out',
                jobs=1, progress=False)
     assert str(raised.value).count(str(broken)) == 1  # the recording is named once
+
+
+def test_a_compressed_camera_named_freely_is_exported_as_the_conventional_one(tmp_path: Path):
+    """The sample's wrist stream as ``/compressed_image`` (as real bags name it), the rig pointing at it:
+    the export decodes it as the CompressedImage it is in the recording, frame for frame the same."""
+    from vt_msgs_py.bag import BagWriter, bag_info
+
+    wrist = '/camera/wrist/color/image_raw/compressed'
+    bag = tmp_path / 'renamed'
+    info = bag_info(SAMPLE)
+    with BagWriter(bag) as writer:
+        for topic, t in info.topics.items():
+            writer.add_topic('/compressed_image' if topic == wrist else topic, t.msgtype, t.qos or None)
+        for msg in open_bag(SAMPLE):
+            writer.write_raw('/compressed_image' if msg.topic == wrist else msg.topic, msg.msgtype, msg.data,
+                             msg.log_time_ns, msg.publish_time_ns)
+    text = RIG.read_text().replace('../urdf/xarm7_vt.urdf', str(ROOT / 'config' / 'urdf' / 'xarm7_vt.urdf'))
+    text = text.replace(f'image_topic: {wrist}', 'image_topic: /compressed_image\n'
+                                                  '    overlay_topic: /camera/wrist/color/image_overlay/compressed')
+    assert '/compressed_image' in text
+    rig = tmp_path / 'rig.yaml'
+    rig.write_text(text)
+    options = dataclasses.replace(OPTIONS, rig=str(rig), fmt='npz')
+    export([bag], options, tmp_path / 'renamed_npz', jobs=1, progress=False)
+    export([SAMPLE], dataclasses.replace(OPTIONS, fmt='npz'), tmp_path / 'reference', jobs=1, progress=False)
+    for variant in ('none', 'avg_arrow'):
+        got, want = (np.load(next((root / variant).rglob('*.npz'))) for root in (tmp_path / 'renamed_npz',
+                                                                                  tmp_path / 'reference'))
+        assert sorted(got.files) == sorted(want.files)
+        for key in want.files:
+            np.testing.assert_array_equal(got[key], want[key], err_msg=f'{variant} {key}')

@@ -36,9 +36,10 @@ from vt_dataset.gripper import GripperConfig
 from vt_dataset.lerobot.video import VideoOptions
 from vt_dataset.lerobot.writer import EpisodeResult, EpisodeWriter, prepare_root, write_meta
 from vt_dataset.npz_writer import NpzEpisodeWriter, write_npz_index
-from vt_dataset.overlay_replay import ReplayFrames, TaxelSource, taxel_source
+from vt_dataset.overlay_replay import ReplayFrames, TaxelSource, recorded_cameras, taxel_source
 from vt_dataset.plan import ExportPlan, episode_vectors, make_plan
 from vt_dataset.sources import StreamConfig
+from vt_msgs_py.bag import bag_info
 from vt_msgs_py.errors import VtError
 from vt_overlay.kinematics import RobotModel
 from vt_overlay.rig import VARIANTS, Rig, load_rig
@@ -190,13 +191,16 @@ def write_one(options: ExportOptions, output: str, job: WriteJob) -> tuple[int, 
                 sink = NpzEpisodeWriter(root, layout, job.episode_index, scan.task, length)
             sinks[variant] = [sink]
         vectors = episode_vectors(scan, ctx.plan, ctx.streams)
+        # each camera decoded as the type it has in this recording (a CompressedImage topic may be
+        # named freely), as vt-overlay replay does
+        rig = recorded_cameras(ctx.rig, bag_info(scan.source).topics, str(scan.source))
         replay = None
         overlays = any(s.overlay for s in ctx.plan.slots) and any(v != 'none' for v in options.variants)
         if overlays or ctx.plan.tac_view:
             if ctx.robot is None:
                 raise DatasetError(f'{options.rig}: overlays and the Tac-View need a URDF (--urdf)')
-            replay = ReplayFrames(ctx.rig, ctx.robot, scan.taxel_source or TaxelSource(None), tac_view=ctx.plan.tac_view)
-        report = render_episode(scan, ctx.plan, ctx.rig, replay, options.variants, sinks, vectors)
+            replay = ReplayFrames(rig, ctx.robot, scan.taxel_source or TaxelSource(None), tac_view=ctx.plan.tac_view)
+        report = render_episode(scan, ctx.plan, rig, replay, options.variants, sinks, vectors)
         return job.episode_index, {v: s[0].close() for v, s in sinks.items()}, report
     except (VtError, OSError) as exc:
         for group in sinks.values():

@@ -29,10 +29,10 @@ from vt_msgs_py.errors import VtError
 from vt_overlay.frame_stream import FrameStream, PendingFrame, RenderedFrame, tac_view_message
 from vt_overlay.kinematics import RobotModel
 from vt_overlay.overlay_engine import FrameStatus
-from vt_overlay.replay_source import TaxelSource, robot_model, taxel_source
+from vt_overlay.replay_source import TaxelSource, recorded_cameras, robot_model, taxel_source
 from vt_overlay.rig import CameraConfig, Rig
 
-__all__ = ['DrawnFrame', 'ReplayFrames', 'TaxelSource', 'robot_model', 'taxel_source']
+__all__ = ['DrawnFrame', 'ReplayFrames', 'TaxelSource', 'recorded_cameras', 'robot_model', 'taxel_source']
 
 
 @dataclasses.dataclass
