@@ -49,6 +49,8 @@ nodes:
         execution_mode: sync
         record_dir: ''                     # vt-graph run --record records every topic
         zero_service: /vt/zero
+        # the sim rig's wrist camera is a raw Image (the schema's default is the paper rig's compressed one)
+        image_topics: [observation/wrist_image=/camera/wrist/color/image_overlay]
   - package: vt_sim
     executable: demo_episode
     name: episode

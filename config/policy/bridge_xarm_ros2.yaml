@@ -1,7 +1,7 @@
 # Bridge on the xArm7 through xarm_ros2's xarm_api services (enable set_servo_cartesian_aa and
 # set_gripper_position in xarm_api/config/xarm_user_params.yaml first; see the package README).
 # The driver publishes /xarm/joint_states (arm and gripper separately); the bridge subscribes.
-#   ros2 launch xarm_api xarm7_driver.launch.py robot_ip:=192.168.1.185 add_gripper:=true
+#   ros2 launch xarm_api xarm7_driver.launch.py robot_ip:=192.168.1.185 add_gripper:=true report_type:=dev
 #   ros2 run vt_policy_bridge bridge_node --ros-args --params-file config/policy/bridge_xarm_ros2.yaml
 bridge_node:
   ros__parameters:

@@ -127,7 +127,10 @@ def _slots(schema: ObservationSchema, rig: Rig) -> tuple[SlotPlan, ...]:
             slots.append(SlotPlan(name, first.name, first.image_topic, slot.height, slot.width, slot.transform,
                                   False, tac_view=True))
             continue
-        names = (slot.topic, slot.topic.rstrip('/') + '/compressed')  # image_transport's compressed twin
+        # image_transport's twins: a slot naming either the raw or the compressed topic reads the
+        # camera (the schema's default names the paper rig's compressed wrist overlay; the sim's is raw)
+        plain = slot.topic.rstrip('/').removesuffix('/compressed')
+        names = (slot.topic, plain, plain + '/compressed')
         match = [(c, True) for c in rig.cameras if c.overlay_topic in names]
         match += [(c, False) for c in rig.cameras if c.image_topic in names]
         if not match:

@@ -23,11 +23,7 @@ from vt_runtime.graph import load_graph, node_entry_points
 
 GRAPHS = sorted((REPO / 'config' / 'graph').glob('*.yaml'))
 #: graphs known to be miswired, with why; strict: the test fails as soon as one is fixed, so the mark goes too
-KNOWN_BROKEN = {
-    'sim_demo.yaml': 'the bridge schema default moved to /camera/wrist/color/image_overlay/compressed (the paper '
-                     "rig's compressed wrist camera); the sim rig's wrist camera is a raw Image, so sim_demo.yaml's "
-                     'bridge needs image_topics: [..., observation/wrist_image=/camera/wrist/color/image_overlay]',
-}
+KNOWN_BROKEN: dict[str, str] = {}  # graph file name -> why it is expected to fail (none now)
 CAMERA_TYPES = ('sensor_msgs/msg/Image', 'sensor_msgs/msg/CompressedImage', 'sensor_msgs/msg/CameraInfo')
 #: a scale file that exists, for a driver whose lab scale file is not in the checkout
 SAMPLE_SCALE = REPO / 'data' / 'sample' / 'scale.yaml'

@@ -100,7 +100,7 @@ class Clock:
         return self.t
 
 
-def make(mode: int = 1, thread: bool = False, rate: float = 200.0):
+def make(mode: int = 1, thread: bool = False, rate: float = 200.0, kinematics=None):
     apis: list[RecordingXArmAPI] = []
     clock = Clock()
 
@@ -113,7 +113,7 @@ def make(mode: int = 1, thread: bool = False, rate: float = 200.0):
     if not thread:
         settings['clock'] = clock
     backend = XArmSdkBackend(BackendOptions(clock_ns=lambda: 7, arm_joints=DEFAULT_ARM_JOINTS, period_s=0.1,
-                                            settings=settings))
+                                            settings=settings, kinematics=kinematics))
     return backend, apis, clock
 
 
@@ -337,7 +337,7 @@ def test_estop_then_clear_stop():
     start = len(api.calls)
     backend.clear_stop()
     assert names(api, start) == ['clean_warn', 'clean_error', 'motion_enable', 'set_mode', 'set_state',
-                                 'get_position_aa']
+                                 'get_position_aa', 'get_servo_angle']  # the TCP pose is checked against FK
     assert backend.streamer.step() is not None
 
 
@@ -374,3 +374,40 @@ def test_the_recording_double_matches_the_real_sdk_signatures():
         assert set(our_names) <= set(real_names), (name, our_names, real_names)
         # the parameters the double takes appear in the same order in the SDK
         assert sorted(our_names, key=real_names.index) == our_names, (name, our_names, real_names)
+
+
+def test_a_controller_tcp_offset_other_than_ee_frame_is_refused_at_connect_and_clear_stop(urdf_path, kinematics):
+    """UFACTORY's default TCP offset (0) reports the flange: 172 mm short of link_tcp, which the
+    first servo ramp would cover in one period. Connect compares the controller's TCP pose with
+    FK(ee_frame) of its joints and refuses before anything moves."""
+    from vt_policy_bridge.backends.dry_run import HOME_JOINTS
+    from vt_policy_bridge.backends.streaming import pose_to_mm_aa
+    from vt_policy_bridge.kinematics import EeKinematics
+
+    home = [HOME_JOINTS[n] for n in DEFAULT_ARM_JOINTS]
+    flange = pose_to_mm_aa(Pose.from_matrix(EeKinematics.from_file(urdf_path, ee_frame='link_eef').pose(
+        dict(zip(DEFAULT_ARM_JOINTS, home, strict=True)))))
+    reported = {'pose': flange}
+
+    class Arm(RecordingXArmAPI):
+        def get_position_aa(self, is_radian=None):
+            return self._record('get_position_aa', is_radian=is_radian), list(reported['pose'])
+
+        def get_servo_angle(self, servo_id=None, is_radian=None, is_real=False):
+            return self._record('get_servo_angle', is_radian=is_radian), list(home)
+
+    backend, apis, _ = make(kinematics=kinematics)
+    backend._factory = lambda ip, report_type: apis.append(Arm(ip, report_type)) or apis[-1]
+    with pytest.raises(BackendError, match=r'FK\(link_tcp\) of its joints is \[400\.0, .*: 172\.0 mm and 0\.000 rad'
+                                           r' apart .*TCP offset'):
+        backend.connect()
+    assert not backend.connected and apis[0].calls[-1][0] == 'disconnect'
+    assert 'set_servo_cartesian_aa' not in names(apis[0])
+    reported['pose'] = list(START_MM_AA)  # TCP offset set: FK(link_tcp) of the home joints, within 0.2 mm
+    backend.connect()
+    assert backend.connected
+    backend.stop()
+    reported['pose'] = flange  # someone reset the TCP offset while the arm was stopped
+    with pytest.raises(BackendError, match='172.0 mm'):
+        backend.clear_stop()
+    assert backend.streamer.step() is None  # still paused: nothing streams

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from vt_msgs_py.bag import bag_info, open_bag
-from vt_msgs_py.convert import numpy_to_image, stamp_to_ns
+from vt_msgs_py.convert import numpy_to_compressed, numpy_to_image, stamp_to_ns
 from vt_msgs_py.typestore import new_message
 from vt_policy_bridge.bridge_node import BridgeNode, Params
 from vt_policy_bridge.openpi.scripted import scripted_chunk, scripted_server
@@ -21,7 +21,8 @@ from vt_runtime.executor import Executor
 from vt_runtime.params import parameter_table
 
 README = Path(__file__).resolve().parents[1] / 'README.md'
-CAMERAS = ('/camera/external/color/image_overlay', '/camera/wrist/color/image_overlay')
+#: the default schema's topics: the rig's wrist camera (and so its overlay) is compressed
+CAMERAS = ('/camera/external/color/image_overlay', '/camera/wrist/color/image_overlay/compressed')
 TASKS = """
 lift: {title: Lift, step_budget: 40, action_scale: 0.8, stages: [pick], prompt: pick up the cube}
 long: {title: Long, step_budget: 2000, action_scale: 0.8, stages: [pick, place], prompt: keep going}
@@ -44,7 +45,9 @@ class Graph:
             self.probe.create_service('std_srvs/srv/Trigger', '/vt/zero', self._zero)
         self.cameras_on = True
         self.depth = False  # publish 16UC1 frames, an encoding no policy image takes
-        self.publishers = [self.probe.create_publisher('sensor_msgs/msg/Image', t, RELIABLE) for t in CAMERAS]
+        self.publishers = [self.probe.create_publisher(
+            'sensor_msgs/msg/CompressedImage' if t.endswith('/compressed') else 'sensor_msgs/msg/Image', t, RELIABLE)
+            for t in CAMERAS]
         self.frame = np.zeros((240, 320, 3), dtype=np.uint8)
         self.probe.create_timer(1 / 30, self._publish_frames)
         self.poses: list[tuple[int, object]] = []
@@ -72,8 +75,10 @@ class Graph:
 
     def _publish_frames(self) -> None:
         if self.cameras_on:
-            for publisher in self.publishers:
-                if self.depth:
+            for topic, publisher in zip(CAMERAS, self.publishers, strict=True):
+                if topic.endswith('/compressed'):
+                    frame = numpy_to_compressed(self.frame, 'jpeg', stamp_ns=self.ex.now_ns())
+                elif self.depth:
                     frame = numpy_to_image(np.zeros((240, 320), np.uint16), '16UC1', stamp_ns=self.ex.now_ns())
                 else:
                     frame = numpy_to_image(self.frame, 'rgb8', stamp_ns=self.ex.now_ns())

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from vt_msgs_py.bag import open_bag
-from vt_msgs_py.convert import numpy_to_image
+from vt_msgs_py.convert import numpy_to_compressed, numpy_to_image
 from vt_policy_bridge.bridge_node import BridgeNode
 from vt_policy_bridge.evaluation.report import aggregate, load_trials
 from vt_policy_bridge.evaluation.session_node import EvalSessionNode, Phase
@@ -26,10 +26,12 @@ def bridge(tmp_path, urdf_path):
     server = scripted_server().start()
     ex = Executor(realtime=True)
     cameras = ex.create_context('cameras')
-    pubs = [cameras.create_publisher('sensor_msgs/msg/Image', t, RELIABLE)
-            for t in ('/camera/external/color/image_overlay', '/camera/wrist/color/image_overlay')]
+    pubs = [cameras.create_publisher('sensor_msgs/msg/Image', '/camera/external/color/image_overlay', RELIABLE)]
+    wrist = cameras.create_publisher('sensor_msgs/msg/CompressedImage', '/camera/wrist/color/image_overlay/compressed',
+                                     RELIABLE)
     frame = np.zeros((224, 224, 3), np.uint8)
-    cameras.create_timer(1 / 30, lambda: [p.publish(numpy_to_image(frame, 'rgb8', stamp_ns=ex.now_ns())) for p in pubs])
+    cameras.create_timer(1 / 30, lambda: [p.publish(numpy_to_image(frame, 'rgb8', stamp_ns=ex.now_ns())) for p in pubs]
+                         + [wrist.publish(numpy_to_compressed(frame, 'jpeg', stamp_ns=ex.now_ns()))])
     ex.spawn(BridgeNode, 'bridge_node', parameters={
         'urdf_path': str(urdf_path), 'policy_port': server.port, 'record_dir': str(tmp_path / 'episodes'),
         'tasks_file': str(tasks), 'control_rate_hz': 20.0, 'zero_service': '', 'status_rate_hz': 20.0})

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vt_msgs_py.convert import dict_to_joint_state, numpy_to_image
+from vt_msgs_py.convert import dict_to_joint_state, numpy_to_compressed, numpy_to_image
 from vt_policy_bridge.backends.dry_run import HOME_JOINTS
 from vt_policy_bridge.errors import StaleObservationError
 from vt_policy_bridge.kinematics import DEFAULT_ARM_JOINTS
@@ -15,7 +15,7 @@ from vt_policy_bridge.schemas import load_schema
 
 MS = 1_000_000
 NOW = 10_000 * MS
-EXTERNAL, WRIST = '/camera/external/color/image_overlay', '/camera/wrist/color/image_overlay'
+EXTERNAL, WRIST = '/camera/external/color/image_overlay', '/camera/wrist/color/image_overlay/compressed'
 
 
 @pytest.fixture
@@ -24,8 +24,9 @@ def builder(kinematics):
 
 
 def images(builder, stamp):
-    for topic in (EXTERNAL, WRIST):
-        builder.on_image(topic, numpy_to_image(np.zeros((224, 224, 3), np.uint8), 'rgb8', stamp_ns=stamp), stamp)
+    frame = np.zeros((224, 224, 3), np.uint8)
+    builder.on_image(EXTERNAL, numpy_to_image(frame, 'rgb8', stamp_ns=stamp), stamp)
+    builder.on_image(WRIST, numpy_to_compressed(frame, 'jpeg', stamp_ns=stamp), stamp)  # the wrist is compressed
 
 
 def joints(builder, stamp, values=None):
@@ -57,7 +58,8 @@ def test_fresh_inputs_build_and_report_ages(builder):
     images(builder, NOW - 30 * MS)
     joints(builder, NOW - 5 * MS)
     obs = builder.build(NOW, 'p')
-    assert obs.ages_ms == {'joint_states': pytest.approx(5), EXTERNAL: pytest.approx(30), WRIST: pytest.approx(30)}
+    assert obs.ages_ms == {'joint_states': pytest.approx(5), 'gripper_state': pytest.approx(5),
+                           EXTERNAL: pytest.approx(30), WRIST: pytest.approx(30)}
     assert obs.stamp_ns == NOW - 30 * MS
 
 
@@ -81,22 +83,48 @@ def test_inputs_stamped_in_the_future_after_a_step_back_are_stale_not_fresh(buil
     # a silent gripper keeps its pre-step stamp while the arm is stamped anew
     builder.on_joint_state(dict_to_joint_state({'drive_joint': 0.0}, NOW), NOW)
     builder.on_joint_state(dict_to_joint_state(HOME_JOINTS, back - 5 * MS), back)
-    with pytest.raises(StaleObservationError, match='^joint_states stamped 5000 ms in the future'):
+    with pytest.raises(StaleObservationError, match='^gripper_state stamped 5000 ms in the future'):
         builder.build(back, 'p')
 
 
 def test_arm_and_gripper_merge_by_name_each_with_its_own_age(builder):
-    """xarm_ros2 publishes the gripper separately (and the arm at 5 Hz): the oldest required joint counts."""
+    """xarm_ros2 publishes the arm at joint_states_rate but the gripper every 500 ms, separately: the
+    gripper has its own limit (gripper_max_age_ms, 1000 ms), so a 300 ms old gripper is fresh while
+    the arm's 200 ms limit still holds."""
     images(builder, NOW)
     builder.on_joint_state(dict_to_joint_state(HOME_JOINTS, NOW - 10 * MS), NOW)
-    with pytest.raises(StaleObservationError, match='joint_states never received'):
+    with pytest.raises(StaleObservationError, match='^gripper_state never received, limit 1000 ms$'):
         builder.build(NOW, 'p')  # no gripper yet
     builder.on_joint_state(dict_to_joint_state({'drive_joint': 0.85}, NOW - 300 * MS), NOW)
-    with pytest.raises(StaleObservationError, match='joint_states 300 ms old'):
-        builder.build(NOW, 'p')
-    builder.on_joint_state(dict_to_joint_state({'drive_joint': 0.85}, NOW - 20 * MS), NOW)
     state = builder.build(NOW, 'p').data['observation/state']
     assert state[6] == state[7] == pytest.approx(1.0)  # closed, pm1 encoding
+    builder.on_joint_state(dict_to_joint_state({'drive_joint': 0.85}, NOW - 1200 * MS), NOW)
+    with pytest.raises(StaleObservationError, match='^gripper_state 1200 ms old, limit 1000 ms$'):
+        builder.build(NOW, 'p')
+    builder.on_joint_state(dict_to_joint_state({'drive_joint': 0.85}, NOW - 20 * MS), NOW)
+    builder.on_joint_state(dict_to_joint_state(HOME_JOINTS, NOW - 250 * MS), NOW)
+    with pytest.raises(StaleObservationError, match='^joint_states 250 ms old, limit 200 ms$'):
+        builder.build(NOW, 'p')
+
+
+def test_commanded_gripper_is_the_grasp_state_when_the_driver_does_not_report_it(kinematics):
+    """xarm_ros2: drive_joint repeats the start-up reading whatever set_gripper_position did."""
+    builder = ObservationBuilder(load_schema('visible_touch_xarm'), kinematics, DEFAULT_ARM_JOINTS,
+                                 commanded_gripper=True)
+    images(builder, NOW)
+    builder.on_joint_state(dict_to_joint_state(HOME_JOINTS, NOW - 10 * MS), NOW)
+    assert builder.build(NOW, 'p').data['observation/state'][6] == -1.0  # no reading, no command: open
+    builder.on_joint_state(dict_to_joint_state({'drive_joint': 0.0}, NOW - 3000 * MS), NOW)  # never stale
+    builder.gripper_commanded(1.0, NOW)
+    state = builder.build(NOW, 'p').data['observation/state']
+    assert state[6] == state[7] == 1.0 and builder.robot(NOW).gripper_closure == 1.0
+
+
+def test_the_arm_joint_period_is_measured(builder):
+    for k in range(6):  # 5 Hz, the xarm_ros2 default, and a gripper message in between
+        builder.on_joint_state(dict_to_joint_state(HOME_JOINTS, NOW + k * 200 * MS), NOW)
+        builder.on_joint_state(dict_to_joint_state({'drive_joint': 0.0}, NOW + k * 200 * MS + 50 * MS), NOW)
+    assert builder.joint_period_ms == pytest.approx(200.0)
 
 
 def test_non_finite_joint_positions_are_dropped(builder):

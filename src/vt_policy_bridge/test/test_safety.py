@@ -42,7 +42,7 @@ def test_a_command_inside_every_limit_is_sent_unchanged(rig):
     sent = safety.send(pose_command([0.41, 0.0, 0.29]), HOME_JOINTS, 1)
     np.testing.assert_allclose(sent.pose.position, [0.41, 0.0, 0.29])
     assert sent.clamped == () and events == [] and safety.total_interventions == 0
-    assert kinds(backend)[-2:] == ['pose', 'gripper'] and sent.gripper_closure == 0.0
+    assert kinds(backend)[-2:] == ['gripper', 'pose'] and sent.gripper_closure == 0.0  # the gripper first
     # the gripper is only re-sent when it changes
     again = safety.send(pose_command([0.41, 0.0, 0.28]), HOME_JOINTS, 2)
     assert again.gripper_closure is None and kinds(backend)[-1] == 'pose'

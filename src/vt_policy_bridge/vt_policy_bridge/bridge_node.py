@@ -32,6 +32,7 @@ from vt_policy_bridge.backends.base import RobotBackend
 from vt_policy_bridge.bridge_params import Params
 from vt_policy_bridge.chunking import ChunkExecutor
 from vt_policy_bridge.episode import Episode, EpisodeConfig, EpisodeState
+from vt_policy_bridge.estop import answer_message, estop
 from vt_policy_bridge.kinematics import EeKinematics
 from vt_policy_bridge.messages import (
     BRIDGE_STATUS,
@@ -44,7 +45,7 @@ from vt_policy_bridge.node_setup import prepare_process
 from vt_policy_bridge.observation import ObservationBuilder
 from vt_policy_bridge.openpi.client import PolicyClient
 from vt_policy_bridge.safety import Intervention, SafetyLayer
-from vt_policy_bridge.status import bridge_status
+from vt_policy_bridge.status import BackendFaults, bridge_status, update_diagnostics
 from vt_policy_bridge.tasks import load_tasks
 from vt_policy_bridge.trials import TrialKeeper
 from vt_policy_bridge.worker import WorkerPool
@@ -70,6 +71,7 @@ class BridgeNode:
         self.log = ctx.get_logger()
         self.p = p = declare_params(ctx, Params)
         self.schema = node_setup.build_schema(p.schema, p.image_topics)
+        node_setup.check_backend_takes(self.schema, p.backend)
         self.tasks = load_tasks(p.tasks_file or None)
         node_setup.safety_limits(p)  # fail at start, not at the first episode
         rate = p.control_rate_hz or self.schema.control_rate_hz
@@ -80,6 +82,7 @@ class BridgeNode:
         self.safety: SafetyLayer | None = None
         self.episode: Episode | None = None
         self.backend_error = ''
+        self.faults = BackendFaults()
         self.lifetime_interventions: dict[str, int] = {}
         self.worker = WorkerPool([PolicyClient(c) for c in node_setup.client_configs(p)], ctx.now_ns)
         self.trials = TrialKeeper(p.record_dir, self)
@@ -141,9 +144,10 @@ class BridgeNode:
     def _setup_robot(self, urdf_text: str, source: str) -> None:
         p = self.p
         self.kinematics = node_setup.build_kinematics(urdf_text, source, p)
-        self.builder = ObservationBuilder(self.schema, self.kinematics, p.arm_joints, p.gripper_joint,
-                                          p.gripper_closed_position)
         self.backend = node_setup.build_backend(p, self.period_s, self.ctx.now_ns, self.kinematics, self.ctx)
+        self.builder = ObservationBuilder(self.schema, self.kinematics, p.arm_joints, p.gripper_joint,
+                                          p.gripper_closed_position, p.gripper_max_age_ms,
+                                          commanded_gripper=not self.backend.reports_gripper)
         self.safety = SafetyLayer(self.backend, node_setup.safety_limits(p), self.kinematics.limits, self.kinematics,
                                   self._on_intervention)
         if self.backend.publishes_joint_states:
@@ -202,8 +206,11 @@ class BridgeNode:
             self.builder.on_image(topic, msg, self.ctx.now_ns())
 
     def _on_joint_state(self, msg: Any) -> None:
-        if self.builder is not None:
-            self.builder.on_joint_state(msg, self.ctx.now_ns())
+        if self.builder is None:
+            return
+        self.builder.on_joint_state(msg, self.ctx.now_ns())
+        if slow := self.builder.slow_joint_states():
+            self.log.warning(f'{self.p.joint_states_topic}: {slow}', throttle_duration_sec=10.0)
 
     def _on_taxels(self, msg: Any) -> None:
         if self.builder is not None:
@@ -223,6 +230,8 @@ class BridgeNode:
     # --- safety and status ------------------------------------------------------------------------------
     def _on_intervention(self, event: Intervention) -> None:
         self.lifetime_interventions[event.reason] = self.lifetime_interventions.get(event.reason, 0) + 1
+        if event.reason == 'backend_error':
+            self.backend_error = event.detail
         episode = self.episode
         step = episode.steps_executed if episode is not None else -1
         episode_id = episode.config.episode_id if episode is not None else ''
@@ -241,7 +250,7 @@ class BridgeNode:
     def status(self) -> Any:
         """The ``vt_msgs/BridgeStatus`` of now."""
         return bridge_status(self.ctx.now_ns(), self.state, self.schema.name, self.p.backend,
-                             bool(self.backend is not None and self.backend.connected), self.backend_error,
+                             bool(self.backend is not None and self.backend.connected), self.faults.shown(self.backend_error, self.backend, self.ctx.now_ns()),
                              self.episode.summary() if self.episode is not None else {},
                              self.lifetime_interventions, self.worker)
 
@@ -250,12 +259,8 @@ class BridgeNode:
         self.status_pub.publish(msg)
         self.trials.record(STATUS_TOPIC, BRIDGE_STATUS, msg, self.ctx.now_ns())
         if self.diagnostics is not None:
-            connected = msg.policy_connections_open > 0
-            level = 'ERROR' if msg.state == 'estopped' or self.backend_error else ('OK' if connected else 'WARN')
-            self.diagnostics.update('policy bridge', level, msg.state, {
-                'policy_connected': f'{msg.policy_connections_open}/{msg.policy_connections}',
-                'backend_error': self.backend_error, 'interventions': sum(self.lifetime_interventions.values()),
-                'observation_errors': msg.observation_errors, 'server_errors': msg.server_errors})
+            failures = self.backend.health().failures if self.backend is not None else 0
+            update_diagnostics(self.diagnostics, msg, failures, sum(self.lifetime_interventions.values()))
 
     # --- services ---------------------------------------------------------------------------------------
     async def _on_start(self, request: Any, response: Any) -> Any:
@@ -294,6 +299,7 @@ class BridgeNode:
             response.success, response.message = False, zero_problem
             return response
         self.episode.begin(self.ctx.now_ns())
+        self.backend_error = ''  # a new episode starts from a connected, working backend
         self.publish_status()
         response.success = True
         response.message = f'episode {episode_id} running: task {task.name}, {task.step_budget} steps, prompt {prompt!r}'
@@ -327,16 +333,17 @@ class BridgeNode:
         response.success, response.message = True, f'episode {self.episode.config.episode_id} stopped'
         return response
 
-    def _on_estop(self, request: Any, response: Any) -> Any:
-        now = self.ctx.now_ns()
+    async def _on_estop(self, request: Any, response: Any) -> Any:
+        """Latch and stop at once; ``success: False`` (still latched) when the stop is not known to have arrived."""
         if self.safety is None:
             response.success, response.message = False, 'no backend yet'
             return response
-        self.safety.estop('e-stop service', now)
-        if self.episode is not None:
-            self.episode.end(EpisodeState.ESTOPPED, 'e-stop', now)
+        episode = self.episode
+        problem = await estop(self.ctx, self.safety, 'e-stop service', lambda: episode is not None and episode.end(
+            EpisodeState.ESTOPPED, 'e-stop', self.ctx.now_ns()))
+        self.backend_error = problem or self.backend_error
         self.publish_status()
-        response.success, response.message = True, 'arm stopped; /vt/policy/reset re-enables it'
+        response.success, response.message = not problem, answer_message(problem)
         return response
 
     def _on_reset(self, request: Any, response: Any) -> Any:
@@ -349,8 +356,10 @@ class BridgeNode:
             try:
                 self.safety.reset_estop()
             except VtError as exc:
+                self.backend_error = str(exc)
                 response.success, response.message = False, f'cannot re-enable the arm: {exc}'
                 return response
+        self.backend_error = ''
         self.publish_status()
         response.success, response.message = True, 'idle'
         return response

@@ -69,6 +69,9 @@ class Params:
     gripper_joint: str = param('drive_joint', 'joint measuring the gripper (0 open)', read_only=True)
     gripper_closed_position: float = param(0.85, 'gripper_joint position when closed, rad', read_only=True,
                                            range=(0.001, 10.0))
+    gripper_max_age_ms: float = param(1000.0, 'age limit of the gripper joint, ms (apart from the arm joints\' '
+                                      'joint_state_max_age_ms; xarm_ros2 publishes the gripper every 500 ms)',
+                                      read_only=True, range=(10.0, 10000.0))
     joint_states_topic: str = param('/joint_states', 'joint states: published from the backend\'s reads, or '
                                     'subscribed with xarm_ros2 (/xarm/joint_states)', read_only=True)
     state_rate_hz: float = param(30.0, 'rate of reading (and publishing) the robot state, Hz', read_only=True,

@@ -9,7 +9,10 @@ calls :meth:`Episode.tick` from its control timer, the benchmark from its own lo
 4. if it wants a chunk, build the observation now (stale -> hold) and submit it;
 5. decode the step against the reference pose, pass it through the safety layer, or hold
    (``server_lost`` when the server is down or failing; a plain wait otherwise);
-6. end at the step budget, or when the arm has held longer than ``max_hold_s``.
+6. end at the step budget, when the arm has held longer than ``max_hold_s``, or (aborted) when
+   ``max_backend_failures`` robot commands in a row failed (the safety layer counts each one as
+   ``backend_error`` and holds; a gripper fault or a disabled service must not leave the episode
+   ``running`` while nothing reaches the arm).
 
 The reference of delta actions is the last commanded target, re-anchored to the measured pose
 after every hold (``delta_reference: commanded``), or always the measured pose (``measured``).
@@ -43,7 +46,7 @@ class EpisodeState(enum.Enum):
     STOPPED = 'stopped'        # stop service
     ESTOPPED = 'estopped'
     FAILED = 'failed'          # collision reported by the operator, or zeroing failed
-    ABORTED = 'aborted'        # held too long
+    ABORTED = 'aborted'        # held too long, or the robot refused its commands
 
     @property
     def ended(self) -> bool:
@@ -56,6 +59,7 @@ class EpisodeConfig:
 
     :param delta_reference: ``commanded`` or ``measured`` (see the module docstring).
     :param max_hold_s: end the episode after holding this long without a break, seconds (0: never).
+    :param max_backend_failures: abort after this many robot commands in a row failed.
     """
 
     episode_id: str
@@ -65,6 +69,7 @@ class EpisodeConfig:
     trial: int = -1
     delta_reference: str = 'commanded'
     max_hold_s: float = 0.0
+    max_backend_failures: int = 3
 
 
 class EpisodeListener:
@@ -116,6 +121,7 @@ class Episode:
         self.worker.drain()
         self.state = EpisodeState.RUNNING
         self.started_ns = now_ns
+        self.safety.consecutive_failures = 0
         self._reanchor = True
 
     def end(self, state: EpisodeState, reason: str, now_ns: int) -> None:
@@ -231,9 +237,18 @@ class Episode:
         command = self.decoder.decode(step, self._reference, self._reference_joints)
         sent = self.safety.send(command, arm, now_ns)
         if sent is None:
+            failures = self.safety.consecutive_failures
+            if failures:
+                self.last_hold = self.safety.last_backend_error
+            if failures >= self.config.max_backend_failures:
+                self.end(EpisodeState.ABORTED, f'{failures} robot commands in a row failed: '
+                         f'{self.safety.last_backend_error}', now_ns)
+                return
             self._held(now_ns)
             return
         self._held_since = None
+        if sent.gripper_closure is not None:
+            self.builder.gripper_commanded(sent.gripper_closure, now_ns)
         if sent.pose is not None:
             self._reference = sent.pose
         if sent.joints is not None:

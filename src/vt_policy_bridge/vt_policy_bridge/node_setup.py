@@ -12,7 +12,7 @@ from collections.abc import Callable
 from typing import Any
 
 from vt_msgs_py.errors import ConfigError
-from vt_policy_bridge.backends import BackendOptions, RobotBackend, make_backend
+from vt_policy_bridge.backends import BackendOptions, RobotBackend, backend_class, make_backend
 from vt_policy_bridge.kinematics import EeKinematics
 from vt_policy_bridge.openpi.client import ClientConfig
 from vt_policy_bridge.safety import SafetyLimits
@@ -32,6 +32,20 @@ def parse_overrides(entries: list[str], field: str) -> dict[str, str]:
 
 def build_schema(schema: str, image_topics: list[str]) -> ObservationSchema:
     return load_schema(schema).with_image_topics(parse_overrides(image_topics, 'image_topics'))
+
+
+def check_backend_takes(schema: ObservationSchema, backend: str) -> None:
+    """Refuse, at node start, a schema whose actions the backend cannot execute.
+
+    Otherwise every step of a ``joint_velocity`` schema (DROID) on ``xarm_sdk``/``xarm_ros2``
+    would fail in the control loop, the arm never moving while the episode "runs".
+    """
+    if schema.action.kind == 'ee_delta' or backend_class(backend).supports_joint_targets:
+        return
+    raise ConfigError('bridge_node parameters', 'schema',
+                      f'schema {schema.name!r} sends {schema.action.kind} actions (joint targets), which backend '
+                      f'{backend!r} cannot execute: use a backend that takes joint targets (dry_run, sim) or an '
+                      'ee_delta schema')
 
 
 def build_kinematics(urdf_text: str, source: str, p: Any) -> EeKinematics:

@@ -10,6 +10,13 @@ e.g. ``joint_states 412 ms old, limit 200 ms``, and the arm holds. An input stam
 the future than its limit fails the same way: after the system clock is stepped back (chrony at
 boot), every stamp from before the step lies in the future, and a clamped age of zero would
 keep a camera that has since gone silent "fresh" for the length of the step.
+
+The gripper has its own age (``gripper_state``, limit ``gripper_max_age_ms``): xarm_ros2 publishes
+the arm joints at ``joint_states_rate`` but the gripper's ``drive_joint`` from a separate start-up
+thread every 500 ms (and never anew for a ``set_gripper_position`` service call), so one 200 ms
+limit over both would make half of all observations stale. With ``commanded_gripper`` (a backend
+whose driver does not report the gripper it moves) the grasp state is the last gripper command
+the bridge sent (before the first: the joint reading, else open), never stale.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from vt_policy_bridge.rotations import matrix_to_rotvec
 from vt_policy_bridge.schemas import ObservationSchema
 
 JOINT_STATES = 'joint_states'
+GRIPPER_STATE = 'gripper_state'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,15 +95,23 @@ class ObservationBuilder:
     :param arm_joints: arm joint names in state order, radians.
     :param gripper_joint: the joint whose position measures the gripper (xArm: ``drive_joint``).
     :param gripper_closed_position: that joint's position when closed (xArm: 0.85 rad; 0 is open).
+    :param gripper_max_age_ms: age limit of the gripper joint, ms (apart from the arm joints').
+    :param commanded_gripper: take the grasp state from :meth:`gripper_commanded`, not the joint.
     """
 
     def __init__(self, schema: ObservationSchema, kinematics: EeKinematics | None, arm_joints: Sequence[str],
-                 gripper_joint: str = 'drive_joint', gripper_closed_position: float = 0.85) -> None:
+                 gripper_joint: str = 'drive_joint', gripper_closed_position: float = 0.85,
+                 gripper_max_age_ms: float = 1000.0, commanded_gripper: bool = False) -> None:
         self.schema = schema
         self.kinematics = kinematics
         self.arm_joints = tuple(arm_joints)
         self.gripper_joint = gripper_joint
         self.gripper_closed_position = float(gripper_closed_position)
+        self.gripper_max_age_ms = float(gripper_max_age_ms)
+        self.commanded_gripper = bool(commanded_gripper)
+        self._commanded: float | None = None
+        #: smoothed interval between arm joint states, ms (``None`` before two arrived)
+        self.joint_period_ms: float | None = None
         self._images: dict[str, tuple[Any, int]] = {}
         self._joints: dict[str, tuple[float, int]] = {}
         self._taxels: tuple[Any, int] | None = None
@@ -122,6 +138,11 @@ class ObservationBuilder:
 
     def update_joints(self, names: Sequence[str], positions: Sequence[float], stamp_ns: int) -> None:
         """Merge positions (radians) sampled at ``stamp_ns``, e.g. straight from a backend read."""
+        first = self.arm_joints[0] if self.arm_joints else None
+        if first in names and first in self._joints and stamp_ns > self._joints[first][1]:
+            interval = (int(stamp_ns) - self._joints[first][1]) / 1e6
+            self.joint_period_ms = (interval if self.joint_period_ms is None
+                                    else 0.8 * self.joint_period_ms + 0.2 * interval)
         for name, value in zip(names, positions, strict=False):
             value = float(value)
             if math.isfinite(value):
@@ -131,6 +152,19 @@ class ObservationBuilder:
         """Store the latest normalized ``TaxelArray``."""
         self._taxels = (msg, self._stamp(msg, receipt_ns))
 
+    def slow_joint_states(self) -> str:
+        """Why the arm joints arrive too rarely for their age limit ('' when they do not): each
+        observation would then be stale for part of every period."""
+        period, limit = self.joint_period_ms, self.schema.joint_state_max_age_ms
+        if period is None or period <= limit:
+            return ''
+        return (f'the arm joints arrive every {period:.0f} ms, over the {limit:g} ms age limit: observations will '
+                'be stale (xarm_ros2: launch with report_type:=dev for 100 Hz)')
+
+    def gripper_commanded(self, closure: float, stamp_ns: int) -> None:
+        """The bridge sent this gripper closure (0 open .. 1 closed); the grasp state with ``commanded_gripper``."""
+        self._commanded = float(closure)
+
     def reset(self) -> None:
         """Forget every input (a new episode must not act on the previous one's frames)."""
         self._images.clear()
@@ -139,13 +173,21 @@ class ObservationBuilder:
 
     # --- ages --------------------------------------------------------------------------------------
     def _required_joints(self) -> list[str]:
-        return list(self.arm_joints) + ([self.gripper_joint] if self._needs_gripper else [])
+        return list(self.arm_joints)
+
+    def _gripper_age(self, now_ns: int) -> float | None:
+        if self.commanded_gripper:
+            return 0.0  # the bridge's own command, or (before one) the joint reading / open
+        entry = self._joints.get(self.gripper_joint)
+        return None if entry is None else _age(now_ns, entry[1])
 
     def ages_ms(self, now_ns: int) -> dict[str, float | None]:
         """Age of every input the schema uses, ms (``None``: never received; negative: stamped in the future)."""
         ages: dict[str, float | None] = {}
         stamps = [self._joints[n][1] if n in self._joints else None for n in self._required_joints()]
         ages[JOINT_STATES] = None if None in stamps else _joint_age(now_ns, stamps)  # type: ignore[arg-type]
+        if self._needs_gripper:
+            ages[GRIPPER_STATE] = self._gripper_age(now_ns)
         for slot in self.schema.images:
             entry = self._images.get(slot.topic)
             ages[slot.topic] = None if entry is None else _age(now_ns, entry[1])
@@ -155,6 +197,8 @@ class ObservationBuilder:
 
     def limits_ms(self) -> dict[str, float]:
         limits = {JOINT_STATES: self.schema.joint_state_max_age_ms}
+        if self._needs_gripper:
+            limits[GRIPPER_STATE] = self.gripper_max_age_ms
         for slot in self.schema.images:
             limits[slot.topic] = min(slot.max_age_ms, limits.get(slot.topic, math.inf))
         if self.schema.contact is not None:
@@ -174,13 +218,15 @@ class ObservationBuilder:
 
     # --- building ----------------------------------------------------------------------------------
     def robot(self, now_ns: int) -> RobotSnapshot:
-        """The measured robot now; raises when the joint states are stale."""
-        self.check(now_ns, only=[JOINT_STATES])
+        """The measured robot now; raises when the joint states (arm or gripper) are stale."""
+        self.check(now_ns, only=[JOINT_STATES, GRIPPER_STATE])
         joints = {name: value for name, (value, _) in self._joints.items()}
         stamp = min(self._joints[n][1] for n in self._required_joints())
         pose = self.kinematics.pose(joints) if self.kinematics is not None else np.eye(4)
         closure = 0.0
-        if self.gripper_joint in joints and self.gripper_closed_position != 0:
+        if self.commanded_gripper and self._commanded is not None:
+            closure = self._commanded
+        elif self.gripper_joint in joints and self.gripper_closed_position != 0:
             closure = float(np.clip(joints[self.gripper_joint] / self.gripper_closed_position, 0.0, 1.0))
         return RobotSnapshot(joints, pose, closure, stamp)
 

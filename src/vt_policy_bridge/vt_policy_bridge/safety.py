@@ -16,11 +16,16 @@ joint_limit         joint target outside [lower + margin, upper - margin], or a 
                     a joint further past that band
 stale_observation   an input older than its limit                                    hold
 server_lost         no chunk because the policy server is unreachable or failing     hold
+backend_error       the backend raised :class:`BackendError` for a pose, joint or    hold
+                    gripper command (a controller fault, a failing service)
 ==================  ===============================================================  ==========
 
 A refused command or a hold calls the backend's ``hold()``; the e-stop calls ``stop()`` at
 once and latches until :meth:`SafetyLayer.reset_estop`. :meth:`SafetyLayer.send` returns what was
-actually sent after clamping (``None`` when nothing was).
+actually sent after clamping (``None`` when nothing was). A failing robot command never leaves
+:meth:`SafetyLayer.send`: it is counted, the arm holds, and :attr:`SafetyLayer.consecutive_failures`
+lets the episode end after a few in a row (the gripper goes first, so a failing gripper leaves the
+arm where it was instead of moving it without its grasp).
 """
 
 from __future__ import annotations
@@ -29,19 +34,20 @@ import collections
 import dataclasses
 import logging
 from collections.abc import Callable, Mapping
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from vt_policy_bridge.actions import Command, Pose
 from vt_policy_bridge.backends.base import RobotBackend
+from vt_policy_bridge.errors import BackendError
 from vt_policy_bridge.kinematics import EeKinematics, JointLimit
 from vt_policy_bridge.rotations import interpolate_rotation, rotation_angle
 
 _LOG = logging.getLogger('vt.policy.safety')
 
 REASONS = ('non_finite', 'estop', 'step_translation', 'step_rotation', 'workspace', 'joint_step', 'joint_limit',
-           'stale_observation', 'server_lost')
+           'stale_observation', 'server_lost', 'backend_error')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,6 +125,10 @@ class SafetyLayer:
         self._last_pose: Pose | None = None
         self._last_joints: dict[str, float] | None = None
         self._gripper_sent: float | None = None
+        #: robot commands that failed in a row (reset by the next one that goes through)
+        self.consecutive_failures = 0
+        #: the last robot command error ('' before the first)
+        self.last_backend_error = ''
 
     # --- bookkeeping --------------------------------------------------------------------------------
     def _intervene(self, reason: str, detail: str, stamp_ns: int) -> None:
@@ -148,11 +158,25 @@ class SafetyLayer:
         if not self.estopped:
             self.backend.hold()
 
-    def estop(self, detail: str, stamp_ns: int) -> None:
-        """Stop the arm at once and latch: every later command is refused until :meth:`reset_estop`."""
-        self.backend.stop()
-        self.estopped = True
-        self._intervene('estop', detail, stamp_ns)
+    def estop(self, detail: str, stamp_ns: int) -> Any:
+        """Stop the arm at once and latch: every later command is refused until :meth:`reset_estop`.
+
+        The latch holds even when the stop could not be sent: the operator must hear that (the
+        e-stop service answers ``success: False``), and nothing may move the arm afterwards.
+
+        :returns: what the backend's ``stop()`` returned: ``None``, or a future of the controller's
+            answer (xarm_ros2's ``set_state`` call).
+        :raises BackendError: the stop command could not be sent (counted under ``backend_error``).
+        """
+        try:
+            return self.backend.stop()
+        except BackendError as exc:
+            self.last_backend_error = str(exc)
+            self._intervene('backend_error', f'e-stop not sent: {exc}', stamp_ns)
+            raise
+        finally:
+            self.estopped = True
+            self._intervene('estop', detail, stamp_ns)
 
     def reset_estop(self) -> None:
         """Unlatch after the operator has made the scene safe; the backend is re-enabled."""
@@ -178,22 +202,42 @@ class SafetyLayer:
             self.backend.hold()
             return None
         clamped: list[str] = []
+        pose: Pose | None = None
+        joints: dict[str, float] | None = None
         if command.pose is not None:
             pose = self._clamp_pose(command.pose, clamped, stamp_ns)
             if self._drives_past_joint_limit(measured_joints, pose, stamp_ns):
                 self.backend.hold()
                 return None
-            self.backend.send_pose_target(pose)
-            self._last_pose, joints = pose, None
         else:
             joints = self._clamp_joints(command.joints or {}, clamped, stamp_ns)
-            self.backend.send_joint_target(joints)
-            self._last_joints, pose = joints, None
         gripper = None
-        if self._gripper_sent is None or closure != self._gripper_sent:
-            self.backend.send_gripper(closure)
-            self._gripper_sent = gripper = closure
+        try:
+            if self._gripper_sent is None or closure != self._gripper_sent:
+                self.backend.send_gripper(closure)
+                self._gripper_sent = gripper = closure
+            if pose is not None:
+                self.backend.send_pose_target(pose)
+                self._last_pose = pose
+            else:
+                self.backend.send_joint_target(joints or {})
+                self._last_joints = joints
+        except BackendError as exc:
+            self._command_failed(exc, stamp_ns)
+            return None
+        self.consecutive_failures = 0
         return SentCommand(pose, joints, gripper, tuple(clamped), stamp_ns)
+
+    def _command_failed(self, exc: BackendError, stamp_ns: int) -> None:
+        """A robot command raised: count it, remember why, hold (the hold itself may fail too)."""
+        self.consecutive_failures += 1
+        self.last_backend_error = str(exc)
+        self._intervene('backend_error', f'robot command failed ({self.consecutive_failures} in a row): {exc}',
+                        stamp_ns)
+        try:
+            self.backend.hold()
+        except BackendError as hold_exc:
+            _LOG.error('holding after a failed command failed too: %s', hold_exc)
 
     def _clamp_pose(self, pose: Pose, clamped: list[str], stamp_ns: int) -> Pose:
         position, rotation = pose.position.copy(), pose.rotation

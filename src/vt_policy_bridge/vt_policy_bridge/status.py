@@ -12,6 +12,7 @@ from typing import Any
 
 from vt_msgs_py.convert import make_header
 from vt_msgs_py.typestore import new_message
+from vt_policy_bridge.backends.base import RobotBackend
 from vt_policy_bridge.messages import BRIDGE_STATUS, counts_fields, nan_if_none
 from vt_policy_bridge.safety import REASONS
 from vt_policy_bridge.worker import WorkerPool
@@ -48,3 +49,35 @@ def bridge_status(stamp_ns: int, state: str, schema: str, backend: str, backend_
         policy_connections_open=pool.connected_count, round_trip_ms=nan_if_none(round_trip_ms),
         infer_ms=nan_if_none(stats.last_infer_ms), policy_connects=stats.connects, policy_timeouts=stats.timeouts,
         policy_server_errors=stats.server_errors, policy_last_error=stats.last_error)
+
+
+class BackendFaults:
+    """Which backend error the status shows: a connect/read/command error (``explicit``), or else
+    a fault the backend survived (a failing setpoint stream, a disabled service) while its count
+    still grows, and for ``show_s`` after it last grew (one old hiccup must not keep diagnostics at ERROR).
+    """
+
+    def __init__(self, show_s: float = 5.0) -> None:
+        self.show_s = float(show_s)
+        self._seen = 0
+        self._grew_ns = 0
+
+    def shown(self, explicit: str, backend: RobotBackend | None, now_ns: int) -> str:
+        if explicit or backend is None:
+            return explicit
+        health = backend.health()
+        if health.failures != self._seen:
+            self._seen, self._grew_ns = health.failures, now_ns
+        if health.failures and now_ns - self._grew_ns <= self.show_s * 1e9:
+            return health.last_error
+        return ''
+
+
+def update_diagnostics(diagnostics: Any, msg: Any, backend_failures: int, interventions: int) -> None:
+    """The bridge's diagnostics status from its ``BridgeStatus`` ``msg``: ERROR on the e-stop or a backend error."""
+    connected = msg.policy_connections_open > 0
+    level = 'ERROR' if msg.state == 'estopped' or msg.backend_error else ('OK' if connected else 'WARN')
+    diagnostics.update('policy bridge', level, msg.state, {
+        'policy_connected': f'{msg.policy_connections_open}/{msg.policy_connections}',
+        'backend_error': msg.backend_error, 'backend_failures': backend_failures, 'interventions': interventions,
+        'observation_errors': msg.observation_errors, 'server_errors': msg.server_errors})

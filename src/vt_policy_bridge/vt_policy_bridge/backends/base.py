@@ -52,6 +52,18 @@ class RobotState:
 
 
 @dataclasses.dataclass(frozen=True)
+class BackendHealth:
+    """The backend's survived faults, for the status and diagnostics.
+
+    :param failures: calls that failed so far (counted, never raised into the control loop).
+    :param last_error: the latest failure, naming the call or service ('' before the first).
+    """
+
+    failures: int = 0
+    last_error: str = ''
+
+
+@dataclasses.dataclass(frozen=True)
 class BackendOptions:
     """What every backend may need; each reads the fields it uses.
 
@@ -82,6 +94,9 @@ class RobotBackend(abc.ABC):
     publishes_joint_states: ClassVar[bool] = True
     #: whether :meth:`send_joint_target` is implemented (DROID-style joint actions)
     supports_joint_targets: ClassVar[bool] = False
+    #: whether the gripper joint the robot reports follows :meth:`send_gripper` (xarm_ros2's does not:
+    #: the bridge then takes the grasp state from its own last gripper command)
+    reports_gripper: ClassVar[bool] = True
 
     def __init__(self, options: BackendOptions) -> None:
         self.options = options
@@ -124,8 +139,17 @@ class RobotBackend(abc.ABC):
         """Stay at the current pose: stop moving towards the last target."""
 
     @abc.abstractmethod
-    def stop(self) -> None:
-        """Emergency stop: halt the arm at once; further targets are refused until :meth:`clear_stop`."""
+    def stop(self) -> Any:
+        """Emergency stop: halt the arm at once; further targets are refused until :meth:`clear_stop`.
+
+        :returns: ``None`` once the stop was executed, or a future whose result is the
+            controller's answer (a service response with ``ret``) when that arrives later.
+        :raises BackendError: when the stop could not be sent (no link, service unavailable).
+        """
+
+    def health(self) -> BackendHealth:
+        """Faults the backend survived without raising (failed setpoints, unavailable services)."""
+        return BackendHealth()
 
     def clear_stop(self) -> None:
         """Make the arm ready again after :meth:`stop` (re-enable, re-enter the streaming mode)."""

@@ -11,6 +11,12 @@ due is not stacked (counted as ``skipped``). ``connect()`` puts the arm in mode 
 
 The driver publishes the joint states itself (``/xarm/joint_states``, arm and gripper in separate
 messages), so this backend reads them from a subscription and the bridge does not republish.
+Launch it with ``report_type:=dev``: the arm joints then come at 100 Hz; with the launch default
+(``normal``) at 5 Hz, a 200 ms period against the schema's 200 ms age limit (the bridge warns).
+The gripper's ``drive_joint`` comes from a start-up thread every 500 ms, always the position read
+at start-up, and ``set_gripper_position`` publishes none (only the ``xarm_gripper/gripper_action``
+action does, which a :class:`~vt_runtime.context.NodeContext` cannot call): the bridge therefore
+takes the grasp state from its own last gripper command (:attr:`reports_gripper` false).
 
 xarm_ros2 creates ``set_servo_cartesian*`` and ``set_gripper_position`` only when enabled in its
 ``xarm_api/config/xarm_user_params.yaml`` (see this package's README).
@@ -33,6 +39,7 @@ from vt_policy_bridge.actions import Pose
 from vt_policy_bridge.backends.base import (
     GRIPPER_CLOSED_RAD,
     GRIPPER_JOINT,
+    BackendHealth,
     BackendOptions,
     RobotBackend,
     RobotState,
@@ -67,6 +74,7 @@ class XArmRos2Backend(RobotBackend):
 
     name = 'xarm_ros2'
     publishes_joint_states = False
+    reports_gripper = False  # drive_joint: the start-up reading every 500 ms, never a service call's result
 
     def __init__(self, options: BackendOptions) -> None:
         super().__init__(options)
@@ -208,9 +216,16 @@ class XArmRos2Backend(RobotBackend):
     def hold(self) -> None:
         self.interpolator.hold(self._now_s())
 
-    def stop(self) -> None:
+    def stop(self) -> Any:
+        """``set_state(4)``; returns its future (the driver's ``ret``), raises when it cannot be sent."""
         self._stopped = True
-        self._call(self._state_client, 'xarm_msgs/srv/SetInt16', data=4)
+        future = self._call(self._state_client, 'xarm_msgs/srv/SetInt16', data=4)
+        if future is None:
+            raise BackendError(f'xarm_ros2 backend: {self.last_error}')
+        return future
+
+    def health(self) -> BackendHealth:
+        return BackendHealth(self.failures, self.last_error)
 
     def clear_stop(self) -> None:
         self._setup_calls()

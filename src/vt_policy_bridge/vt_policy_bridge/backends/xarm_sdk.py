@@ -25,6 +25,15 @@ command read (before the first report the cache holds the SDK's defaults), and r
 command read whenever the report socket is down; the gripper, whose position is a Modbus command through the controller,
 is read at most every ``gripper_read_period_s`` and reported with its own stamp.
 
+The controller's TCP offset must make its reported pose the URDF's ``ee_frame`` (the bridge's
+FK and safety limits are in that frame, the servo ramp starts from the controller's pose): when the
+backend has the kinematics (the node passes them), :meth:`XArmSdkBackend.connect` and
+:meth:`XArmSdkBackend.clear_stop` compare ``get_position_aa`` with FK(``ee_frame``) of
+``get_servo_angle`` and refuse with a :class:`~vt_policy_bridge.errors.BackendError` naming both
+poses when they differ by more than ``TCP_TOLERANCE_M`` / ``TCP_TOLERANCE_RAD`` (UFACTORY's default
+TCP offset of 0 reports the flange, 172 mm short of link_tcp: the first servo ramp would cover
+those 172 mm in one period).
+
 Settings: ``ip`` (required), ``mode`` (1 or 7), ``servo_rate_hz`` (200), ``gripper_speed``
 (pulses/s, 2000), ``mode7_speed_min_mm_s`` (10), ``mode7_mvacc_mm_s2`` (1000),
 ``report_type`` (``'real'``), ``gripper_read_period_s`` (0.1), ``stream_thread`` (True; tests
@@ -46,13 +55,14 @@ from vt_policy_bridge.actions import Pose
 from vt_policy_bridge.backends.base import (
     GRIPPER_CLOSED_RAD,
     GRIPPER_JOINT,
+    BackendHealth,
     BackendOptions,
     RobotBackend,
     RobotState,
 )
 from vt_policy_bridge.backends.streaming import PoseInterpolator, ServoStreamer, mm_aa_to_pose, pose_to_mm_aa
 from vt_policy_bridge.errors import BackendError
-from vt_policy_bridge.rotations import rpy_to_matrix
+from vt_policy_bridge.rotations import rotation_angle, rpy_to_matrix
 
 _LOG = logging.getLogger('vt.policy.xarm_sdk')
 
@@ -60,6 +70,9 @@ GRIPPER_OPEN_PULSES = 850.0
 SERVO_MODE = 1
 ONLINE_PLANNING_MODE = 7
 STOP_STATE = 4
+#: the largest disagreement between the controller's TCP pose and FK(ee_frame) accepted at connect
+TCP_TOLERANCE_M = 0.005
+TCP_TOLERANCE_RAD = 0.02
 
 
 def _default_factory(ip: str, report_type: str = 'real') -> Any:
@@ -99,6 +112,7 @@ class XArmSdkBackend(RobotBackend):
                                       self._clock)
         self._last_target: Pose | None = None
         self.faults = 0
+        self.last_error = ''
         # the last gripper read: (closure, stamp ns, clock s)
         self._gripper_read: tuple[float, int, float] | None = None
         # the last command read of the arm joints, and whether the report cache has matched one
@@ -112,8 +126,30 @@ class XArmSdkBackend(RobotBackend):
         code = result[0] if isinstance(result, (tuple, list)) else result
         if code not in (0, None):
             self.faults += 1
-            raise BackendError(f'xarm_sdk backend: {name}() returned code {code} (see the SDK\'s API code table)')
+            self.last_error = f'xarm_sdk backend: {name}() returned code {code} (see the SDK\'s API code table)'
+            raise BackendError(self.last_error)
         return result
+
+    def health(self) -> BackendHealth:
+        """Every failed SDK call (setpoints of the streaming thread included) and the latest one."""
+        return BackendHealth(self.faults, self.last_error)
+
+    def _check_tcp(self, pose_mm_aa: list[float], angles: list[float]) -> None:
+        """Refuse when the controller's TCP pose is not FK(ee_frame) of its own joint readings."""
+        kinematics = self.options.kinematics
+        if kinematics is None:
+            return
+        controller = mm_aa_to_pose(pose_mm_aa)
+        fk = Pose.from_matrix(kinematics.pose(dict(zip(self.options.arm_joints, angles, strict=True))))
+        distance = float(np.linalg.norm(controller.position - fk.position))
+        angle = rotation_angle(controller.rotation @ fk.rotation.T)
+        if distance > TCP_TOLERANCE_M or angle > TCP_TOLERANCE_RAD:
+            raise BackendError(
+                f'xarm_sdk backend: the controller reports its TCP at {np.round(pose_to_mm_aa(controller), 1).tolist()} '
+                f'(mm, axis-angle rad) but FK({kinematics.ee_frame}) of its joints is '
+                f'{np.round(pose_to_mm_aa(fk), 1).tolist()}: {distance * 1000:.1f} mm and {angle:.3f} rad apart '
+                f'(limit {TCP_TOLERANCE_M * 1000:g} mm, {TCP_TOLERANCE_RAD:g} rad); set the controller\'s TCP '
+                f'offset to the URDF\'s {kinematics.ee_frame} (UFACTORY Studio, or set_tcp_offset) before moving')
 
     def _send_servo(self, pose: Pose) -> None:
         self._call('set_servo_cartesian_aa', pose_to_mm_aa(pose), is_radian=True)
@@ -141,7 +177,13 @@ class XArmSdkBackend(RobotBackend):
         self._call('set_gripper_enable', True)
         self._call('set_gripper_speed', self.gripper_speed)
         _, pose = self._call('get_position_aa', is_radian=True)
-        self._read_arm_by_command()
+        try:
+            self._check_tcp(pose, self._read_arm_by_command())
+        except BackendError:
+            with self._lock:
+                self.api.disconnect()
+            self.api = None
+            raise
         with self.streamer.lock:
             self.interpolator.reset(mm_aa_to_pose(pose), self._clock())
         self._connected = True
@@ -246,16 +288,29 @@ class XArmSdkBackend(RobotBackend):
             self._last_target = None
 
     def stop(self) -> None:
-        """``emergency_stop()`` at once (state 4); streaming pauses until :meth:`clear_stop`."""
+        """``emergency_stop()`` at once (state 4); streaming pauses until :meth:`clear_stop`.
+
+        :raises BackendError: no link to send it over, or the controller's report still shows
+            another state than 4 afterwards.
+        """
         self.streamer.pause()
-        if self.api is not None:
-            with self._lock:
-                self.api.emergency_stop()
+        if self.api is None or not getattr(self.api, 'connected', True):
+            self.faults += 1
+            self.last_error = f'xarm_sdk backend: no link to the xArm at {self.ip}: emergency_stop() not sent'
+            raise BackendError(self.last_error)
+        with self._lock:
+            self.api.emergency_stop()
+        state = getattr(self.api, 'state', STOP_STATE)
+        if bool(getattr(getattr(self.api, 'arm', None), 'reported', False)) and state != STOP_STATE:
+            self.faults += 1
+            self.last_error = f'xarm_sdk backend: state {state} after emergency_stop() (4 expected)'
+            raise BackendError(self.last_error)
 
     def clear_stop(self) -> None:
         self._require_connected()
         self._enable()
         _, pose = self._call('get_position_aa', is_radian=True)
+        self._check_tcp(pose, self._read_arm_by_command())
         with self.streamer.lock:
             self.interpolator.reset(mm_aa_to_pose(pose), self._clock())
         self.streamer.resume()

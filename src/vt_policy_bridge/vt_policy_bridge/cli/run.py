@@ -59,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from vt_msgs_py.convert import numpy_to_image
+    from vt_msgs_py.convert import numpy_to_compressed, numpy_to_image
     from vt_msgs_py.typestore import new_message
     from vt_policy_bridge.bridge_node import BridgeNode
     from vt_runtime.context import RELIABLE
@@ -77,11 +77,15 @@ def run(args: argparse.Namespace) -> int:
             return 1
         cameras = ex.create_context('synthetic_cameras')
         frame = np.zeros((224, 224, 3), dtype=np.uint8)
-        publishers = [cameras.create_publisher('sensor_msgs/msg/Image', s.topic, RELIABLE) for s in node.schema.images]
+        topics = sorted({s.topic for s in node.schema.images})
+        publishers = [(t.endswith('/compressed'), cameras.create_publisher(
+            'sensor_msgs/msg/CompressedImage' if t.endswith('/compressed') else 'sensor_msgs/msg/Image', t, RELIABLE))
+            for t in topics]
 
         def publish_frames() -> None:
-            for publisher in publishers:
-                publisher.publish(numpy_to_image(frame, 'rgb8', stamp_ns=ex.now_ns()))
+            for compressed, publisher in publishers:  # the default schema's wrist topic is .../compressed
+                publisher.publish(numpy_to_compressed(frame, 'jpeg', stamp_ns=ex.now_ns()) if compressed
+                                  else numpy_to_image(frame, 'rgb8', stamp_ns=ex.now_ns()))
 
         cameras.create_timer(1.0 / c.camera_hz, publish_frames)
         ex.spin_for(0.3)

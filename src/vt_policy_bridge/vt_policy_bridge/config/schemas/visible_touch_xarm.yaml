@@ -14,7 +14,7 @@ images:
     size: [224, 224]          # height, width: openpi's resize_with_pad (letterbox, zero padding)
     transform: none           # none | rot180 | flipud, applied before resizing
   - key: observation/wrist_image
-    topic: /camera/wrist/color/image_overlay
+    topic: /camera/wrist/color/image_overlay/compressed   # the rig's wrist camera is compressed (overlay keeps it)
     max_age_ms: 200
     size: [224, 224]
     transform: none

@@ -1,0 +1,211 @@
+"""Robot faults at node level: failing robot commands (the SDK's recording double answering a
+non-zero code), a schema the backend cannot execute, xarm_ros2's disabled services and its joint
+state rates (a test double of xarm_ros2's ``ufactory_driver`` publishing as the real one does)."""
+
+from __future__ import annotations
+
+import collections
+import importlib.util
+import logging
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+import vt_policy_bridge.backends.xarm_sdk as xarm_sdk
+from vt_msgs_py.convert import dict_to_joint_state
+from vt_msgs_py.errors import ConfigError
+from vt_policy_bridge.backends.dry_run import HOME_JOINTS
+from vt_policy_bridge.backends.xarm_ros2 import register_xarm_services
+from vt_policy_bridge.kinematics import DEFAULT_ARM_JOINTS
+from vt_runtime.context import RELIABLE
+
+
+def _sibling(name: str) -> ModuleType:
+    """A test module next to this one (the suite runs with --import-mode=importlib: no sys.path entry)."""
+    spec = importlib.util.spec_from_file_location(f'_vt_bridge_{name}', Path(__file__).with_name(f'{name}.py'))
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_node_tests = _sibling('test_bridge_node')
+_sdk_tests = _sibling('test_backend_xarm_sdk')
+Graph, make_graph = _node_tests.Graph, _node_tests.make_graph  # the node graph and its fixture
+RecordingXArmAPI, START_MM_AA = _sdk_tests.RecordingXArmAPI, _sdk_tests.START_MM_AA
+
+#: the six gripper joints xarm_ros2 publishes (xarm_driver.cpp), in one message of their own
+GRIPPER_JOINTS = ('drive_joint', 'left_finger_joint', 'left_inner_knuckle_joint', 'right_outer_knuckle_joint',
+                  'right_finger_joint', 'right_inner_knuckle_joint')
+
+
+class HomeXArmAPI(RecordingXArmAPI):
+    """The recording double standing at the dry-run home joints, TCP offset set: its reported TCP
+    pose (400, 0, 300) mm pointing down is FK(link_tcp) of its joints."""
+
+    def __init__(self, ip: str, report_type: str = 'real') -> None:
+        super().__init__(ip, report_type)
+        self.report.angles = [HOME_JOINTS[n] for n in DEFAULT_ARM_JOINTS]
+
+    def get_servo_angle(self, servo_id=None, is_radian=None, is_real=False):
+        return self._record('get_servo_angle', is_radian=is_radian), [HOME_JOINTS[n] for n in DEFAULT_ARM_JOINTS]
+
+
+def plus_x_then_close(obs, index):
+    """+5 mm in x every step; the gripper closes from the second chunk on."""
+    chunk = np.zeros((10, 7), np.float32)
+    chunk[:, 0] = 0.005
+    chunk[:, 6] = 1.0 if index >= 1 else -1.0
+    return {'actions': chunk}
+
+
+@pytest.fixture
+def sdk_arm(monkeypatch):
+    """The xArm the SDK backend opens is the recording double."""
+    apis: list[HomeXArmAPI] = []
+
+    def factory(ip: str, report_type: str = 'real') -> HomeXArmAPI:
+        apis.append(HomeXArmAPI(ip, report_type))
+        return apis[-1]
+
+    monkeypatch.setattr(xarm_sdk, '_default_factory', factory)
+    return apis
+
+
+@pytest.mark.parametrize(('mode', 'failing'), [(1, 'set_gripper_position'), (7, 'set_position_aa')])
+def test_a_failing_robot_command_is_counted_holds_and_aborts_the_episode(make_graph, sdk_arm, mode, failing):
+    g = make_graph(zero_service='', policy=plus_x_then_close, execution_mode='sync', backend='xarm_sdk',
+                   xarm_ip='192.168.1.185', xarm_mode=mode)
+    assert g.node.backend.connected, g.node.backend_error
+    assert g.start(task='long').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.steps_executed >= 5, 5.0)
+    api = sdk_arm[0]
+    api.fail[failing] = 1  # the controller answers code 1 (an uncleared error) from now on
+    if failing == 'set_gripper_position':
+        assert g.ex.spin_until(lambda: episode.state.ended, 5.0)  # the gripper closes at step 10
+    else:
+        assert g.ex.spin_until(lambda: episode.state.ended, 2.0)
+    steps = episode.steps_executed
+    g.ex.spin_for(0.3)
+    assert episode.state.value == 'aborted' and f'{failing}() returned code 1' in episode.reason
+    assert '3 robot commands in a row failed' in episode.reason
+    assert episode.steps_executed == steps and episode.safety.counts['backend_error'] == 3
+    reasons = collections.Counter(m.reason for m in g.interventions)
+    assert reasons['backend_error'] == 3
+    last = g.status[-1]
+    assert last.state == 'aborted' and failing in last.backend_error
+    assert last.total_interventions[list(last.intervention_reasons).index('backend_error')] == 3
+    level, _, values = g.node.diagnostics.statuses()['policy bridge']
+    assert level == 2 and failing in values['backend_error']
+    # the arm holds: no target moves after the abort
+    poses = [c for c in api.calls if c[0] in ('set_servo_cartesian_aa', 'set_position_aa')]
+    g.ex.spin_for(0.3)
+    later = [c for c in api.calls if c[0] in ('set_servo_cartesian_aa', 'set_position_aa')][len(poses):]
+    assert all(c[1][0] == poses[-1][1][0] for c in later)
+    if mode == 1:  # the failing gripper went first: the arm did not take the step without its grasp
+        assert poses[-1][1][0][0] == pytest.approx(START_MM_AA[0] + 0.8 * 5.0 * steps, abs=0.5)
+
+
+def test_a_schema_the_backend_cannot_execute_is_refused_at_start(tmp_path, urdf_path, sdk_arm):
+    with pytest.raises(ConfigError, match="'droid' sends joint_velocity actions .* backend 'xarm_sdk' cannot"):
+        Graph(tmp_path, urdf_path, zero_service='', schema='droid', backend='xarm_sdk', xarm_ip='192.168.1.185')
+
+
+class XArmDriver:
+    """xarm_ros2's ufactory_driver as it publishes: the arm joints at ``arm_hz`` (joint_states_rate:
+    5 Hz for report_type normal, 100 Hz for dev) and the six gripper joints every 500 ms, always the
+    start-up reading (the set_gripper_position service publishes none)."""
+
+    def __init__(self, g: Graph, arm_hz: float, enabled: tuple[str, ...]) -> None:
+        register_xarm_services()
+        ctx = g.ex.create_context('ufactory_driver', namespace='xarm')
+        self.requests: collections.Counter[str] = collections.Counter()
+        self.ret: dict[str, int] = {}  # a non-zero ret per service
+        types = {'set_servo_cartesian_aa': 'MoveCartesian', 'set_gripper_position': 'GripperMove',
+                 'set_mode': 'SetInt16', 'set_state': 'SetInt16', 'motion_enable': 'SetInt16ById'}
+        for name in enabled:
+            ctx.create_service(f'xarm_msgs/srv/{types[name]}', name, self._handler(name))
+        pub = ctx.create_publisher('sensor_msgs/msg/JointState', 'joint_states', RELIABLE)
+        ctx.create_timer(1.0 / arm_hz, lambda: pub.publish(dict_to_joint_state(HOME_JOINTS, g.ex.now_ns())))
+        ctx.create_timer(0.5, lambda: pub.publish(dict_to_joint_state(dict.fromkeys(GRIPPER_JOINTS, 0.0),
+                                                                       g.ex.now_ns())))
+
+    def _handler(self, name):
+        def handle(request, response):
+            self.requests[name] += 1
+            response.ret = self.ret.get(name, 0)
+            return response
+        return handle
+
+
+ROS2 = {'backend': 'xarm_ros2', 'joint_states_topic': '/xarm/joint_states', 'zero_service': '',
+        'execution_mode': 'sync', 'control_rate_hz': 10.0}
+ALL_SERVICES = ('set_servo_cartesian_aa', 'set_gripper_position', 'set_mode', 'set_state', 'motion_enable')
+
+
+def test_xarm_ros2_gripper_rate_does_not_make_observations_stale_and_grasp_follows_the_command(make_graph):
+    seen = []
+
+    def policy(obs, index):
+        seen.append(obs['observation/state'].copy())
+        return plus_x_then_close(obs, index)
+
+    g = make_graph(policy=policy, **ROS2)
+    driver = XArmDriver(g, 100.0, ALL_SERVICES)
+    g.ex.spin_for(0.6)
+    assert g.start(task='lift').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.state.ended, 8.0), episode.summary()
+    assert episode.state.value == 'finished' and episode.steps_executed == 40
+    assert episode.safety.counts['stale_observation'] == 0
+    assert driver.requests['set_gripper_position'] == 2  # opened at the start, closed from the second chunk
+    # the driver keeps publishing drive_joint 0 (open); the state follows what the bridge commanded
+    assert seen[0][6] == -1.0 and all(s[6] == s[7] == 1.0 for s in seen[2:])
+
+
+def test_xarm_ros2_slow_joint_states_are_warned_about(make_graph, caplog):
+    g = make_graph(**ROS2)
+    XArmDriver(g, 4.0, ALL_SERVICES)  # slower than the 200 ms age limit
+    with caplog.at_level(logging.WARNING):
+        g.ex.spin_for(1.5)
+    assert any('arrive every 250 ms, over the 200 ms age limit' in r.getMessage() and 'report_type:=dev'
+               in r.getMessage() for r in caplog.records)
+
+
+def test_xarm_ros2_disabled_servo_service_reaches_status_and_diagnostics(make_graph):
+    g = make_graph(**ROS2)
+    XArmDriver(g, 100.0, ('set_gripper_position', 'set_mode', 'set_state', 'motion_enable'))
+    g.ex.spin_for(0.6)
+    assert g.start(task='lift').success
+    g.ex.spin_for(0.8)
+    g.node.publish_status()
+    g.ex.spin_for(0.05)
+    last = g.status[-1]
+    assert '/xarm/set_servo_cartesian_aa is not available' in last.backend_error
+    level, _, values = g.node.diagnostics.statuses()['policy bridge']
+    assert level == 2 and 'set_servo_cartesian_aa' in values['backend_error'] and int(values['backend_failures']) > 10
+
+
+def test_xarm_ros2_estop_without_set_state_answers_false_but_latches(make_graph):
+    g = make_graph(**ROS2)  # no driver: /xarm/set_state does not exist
+    answer = g.trigger('/vt/policy/estop')
+    assert not answer.success and 'e-stop latched' in answer.message and '/xarm/set_state' in answer.message
+    assert g.node.state == 'estopped' and '/xarm/set_state' in g.status[-1].backend_error
+    refused = g.start(task='lift')
+    assert not refused.success and 'e-stop is latched' in refused.message
+
+
+def test_xarm_ros2_estop_answers_what_the_driver_answered(make_graph):
+    g = make_graph(**ROS2)
+    driver = XArmDriver(g, 100.0, ALL_SERVICES)
+    g.ex.spin_for(0.3)
+    answer = g.trigger('/vt/policy/estop')
+    assert answer.success, answer.message
+    assert driver.requests['set_state'] == 1  # the stop (the bridge connected before the driver was up)
+    assert g.trigger('/vt/policy/reset').success
+    driver.ret['set_state'] = 1
+    answer = g.trigger('/vt/policy/estop')
+    assert not answer.success and 'answered the stop with ret 1' in answer.message and g.node.state == 'estopped'
