@@ -209,3 +209,30 @@ def test_xarm_ros2_estop_answers_what_the_driver_answered(make_graph):
     driver.ret['set_state'] = 1
     answer = g.trigger('/vt/policy/estop')
     assert not answer.success and 'answered the stop with ret 1' in answer.message and g.node.state == 'estopped'
+
+
+def test_construction_does_no_robot_io_and_an_unreachable_arm_is_a_status_not_a_traceback() -> None:
+    """``vt-graph check`` constructs every node without spinning: the bridge must not dial the arm
+    there. Spinning, the real SDK's connect to an address where no xArm listens (it raises a bare
+    ``Exception``) becomes the status's ``backend_error``."""
+    import socket
+
+    from vt_policy_bridge.bridge_node import BridgeNode
+    from vt_runtime.executor import Executor
+
+    ex = Executor(realtime=True)
+    with socket.socket() as probe:  # a local port nothing listens on
+        probe.bind(('127.0.0.1', 0))
+        free_port = probe.getsockname()[1]
+    node = ex.spawn(BridgeNode, 'bridge', parameters={
+        'backend': 'xarm_sdk', 'xarm_ip': '127.0.0.1', 'urdf_path': str(Path(__file__).resolve().parents[3]
+                                                                          / 'config' / 'urdf' / 'xarm7_vt.urdf'),
+        'policy_port': free_port, 'zero_service': ''})
+    try:
+        # built, not dialled: no connection attempt, so no error yet
+        assert node.backend is not None and node.backend.api is None and node.backend_error == ''
+        assert ex.spin_until(lambda: node.backend_error != '', timeout_s=20.0)
+        assert 'xarm_sdk backend: cannot connect to the xArm at 127.0.0.1' in node.backend_error
+        assert not node.backend.connected and not ex.callback_errors
+    finally:
+        ex.shutdown()

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
-import logging
 from pathlib import Path
 from typing import Any
 
@@ -53,8 +52,6 @@ from vt_policy_bridge.zeroing import call_trigger
 from vt_runtime.context import LATCHED, RELIABLE, SENSOR_DATA, NodeContext, SetParametersResult
 from vt_runtime.params import declare_params
 
-_LOG = logging.getLogger('vt.policy.bridge')
-
 __all__ = ['BridgeNode', 'Params', 'main', 'prepare_process']
 
 STATUS_TOPIC = '/vt/policy/status'
@@ -82,6 +79,7 @@ class BridgeNode:
         self.safety: SafetyLayer | None = None
         self.episode: Episode | None = None
         self.backend_error = ''
+        self._connect_pending = False  # the first state tick connects: a constructor does no I/O (vt-graph check)
         self.faults = BackendFaults()
         self.lifetime_interventions: dict[str, int] = {}
         self.worker = WorkerPool([PolicyClient(c) for c in node_setup.client_configs(p)], ctx.now_ns)
@@ -154,7 +152,7 @@ class BridgeNode:
             self.joint_pub = self.ctx.create_publisher(JOINT_STATE, p.joint_states_topic, RELIABLE)
         else:
             self.ctx.create_subscription(JOINT_STATE, p.joint_states_topic, self._on_joint_state, SENSOR_DATA)
-        self._connect_backend()
+        self._connect_pending = True
 
     def _connect_backend(self) -> bool:
         if self.backend is None:
@@ -200,7 +198,7 @@ class BridgeNode:
         self.joint_pub.publish(msg)
         self.trials.record(self.p.joint_states_topic, JOINT_STATE, msg, stamp_ns)
 
-    # --- inputs ----------------------------------------------------------------------------------------
+    # --- inputs and timers -----------------------------------------------------------------------------
     def _on_image(self, topic: str, msg: Any) -> None:
         if self.builder is not None:
             self.builder.on_image(topic, msg, self.ctx.now_ns())
@@ -216,8 +214,10 @@ class BridgeNode:
         if self.builder is not None:
             self.builder.on_taxels(msg, self.ctx.now_ns())
 
-    # --- timers -----------------------------------------------------------------------------------------
     def _on_state_tick(self) -> None:
+        if self._connect_pending:  # once, after construction
+            self._connect_pending = False
+            self._connect_backend()
         self._read_backend()
 
     def _on_control_tick(self) -> None:

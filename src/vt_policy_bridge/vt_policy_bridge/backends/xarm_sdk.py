@@ -81,7 +81,10 @@ def _default_factory(ip: str, report_type: str = 'real') -> Any:
     except ImportError:
         raise BackendError('xarm_sdk backend: the xArm Python SDK is not installed '
                            '(pip install xarm-python-sdk)') from None
-    return XArmAPI(ip, is_radian=True, report_type=report_type)
+    try:
+        return XArmAPI(ip, is_radian=True, report_type=report_type)
+    except Exception as exc:  # noqa: BLE001 - the SDK raises a bare Exception ('connect socket failed', 'failed to check version')
+        raise BackendError(f'xarm_sdk backend: cannot connect to the xArm at {ip}: {exc}') from None
 
 
 class XArmSdkBackend(RobotBackend):
