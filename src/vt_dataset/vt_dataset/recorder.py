@@ -30,6 +30,7 @@ from typing import Any
 
 from rosbags.interfaces import Qos
 
+from vt_msgs_py.bag import TopicSchema
 from vt_msgs_py.errors import VtError
 from vt_msgs_py.typestore import deserialize
 from vt_runtime.recorder import Recorder
@@ -62,8 +63,10 @@ class _EpisodeBag(Recorder):
     def wants(self, topic: str) -> bool:
         return self._owner.wants(topic)
 
-    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None) -> bool:
-        return super().declare(topic, msgtype, qos or self._owner.qos.get(topic))
+    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None, *,
+                schema: TopicSchema | None = None) -> bool:
+        return super().declare(topic, msgtype, qos or self._owner.qos.get(topic),
+                               schema=schema or self._owner.schemas.get(topic))
 
 
 class EpisodeRecorder:
@@ -91,6 +94,8 @@ class EpisodeRecorder:
         #: topic -> type and offered QoS of topics a player announced (the source bag's)
         self.types: dict[str, str] = {}
         self.qos: dict[str, tuple[Qos, ...]] = {}
+        #: topic -> the source bag's schema of a played topic (its copied bytes follow that definition)
+        self.schemas: dict[str, TopicSchema] = {}
         self._normalized: dict[str, bool] = {}
         self._executor: Any = None
         self._bag: _EpisodeBag | None = None
@@ -121,11 +126,14 @@ class EpisodeRecorder:
             self._normalized[topic] = bool(getattr(msg, 'normalized', False))
 
     # --- the player's recorder interface (vt_runtime.player.Player) ----------------------------
-    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None) -> None:
-        """A player announces a topic of its bag (type and offered QoS carry into every episode)."""
+    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None, *,
+                schema: TopicSchema | None = None) -> None:
+        """A player announces a topic of its bag (type, offered QoS and schema carry into every episode)."""
         self.types[topic] = msgtype
         if qos:
             self.qos[topic] = tuple(qos)
+        if schema is not None:
+            self.schemas[topic] = schema
 
     def note_raw(self, msg: Any, data: bytes) -> None:
         with self._lock:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import textwrap
@@ -93,6 +94,7 @@ def test_a_failing_disk_is_kept_raised_at_finish_and_the_bag_keeps_what_was_writ
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         from vt_msgs_py.bag import BagWriter
         from vt_msgs_py.bag.background import BackgroundBagWriter
+        from vt_msgs_py.errors import BagError
         writer = BackgroundBagWriter(BagWriter({str(tmp_path / 'bag')!r}, chunk_size=4096))
         payload = b'\\x00\\x01\\x00\\x00' + bytes(2044)
         for i in range(8):
@@ -106,16 +108,23 @@ def test_a_failing_disk_is_kept_raised_at_finish_and_the_bag_keeps_what_was_writ
             writer.write_raw('/blob', 'std_msgs/msg/ByteMultiArray', payload, {T0} + i)
         try:
             writer.finish()
-        except OSError as exc:
-            print('RAISED', exc.errno, writer.dropped, writer.message_count)
+        except BagError as exc:
+            print('RAISED', writer.dropped, writer.message_count)
+            print(exc)
     ''')
     done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
-    raised = done.stdout.split()
-    assert raised[0] == 'RAISED' and int(raised[1]) == 27  # EFBIG
-    dropped, kept = int(raised[2]), int(raised[3])
-    assert dropped >= 190 and kept == 200 - dropped
+    lines = done.stdout.splitlines()
+    raised = lines[0].split()
+    assert raised[0] == 'RAISED', done.stdout
+    # a BagError naming the file and the byte where the failed chunk starts, not a bare OSError
+    assert re.fullmatch(rf'{re.escape(str(tmp_path / "bag" / "bag_0.mcap"))}: byte \d+: cannot write a chunk '
+                        r'of 2 message\(s\): File too large; the file keeps the 8 message\(s\) .*', lines[1])
+    dropped, kept = int(raised[1]), int(raised[2])
+    # the 2 messages of the chunk that failed count as dropped, not as kept: the counts are the file's
+    assert (dropped, kept) == (192, 8)
     # the 8 messages written before the failure are in the file (no metadata.yaml: the crash path)
-    with pytest.warns(Warning):
+    with pytest.warns(Warning, match='between records'):
         got = [m.log_time_ns - T0 for m in open_bag(tmp_path / 'bag' / 'bag_0.mcap')]
-    assert got[:8] == list(range(8))
+    assert got == list(range(8))
+    assert not (tmp_path / 'bag' / 'metadata.yaml').exists()

@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from vt_msgs_py.errors import ConfigError
 
@@ -29,3 +32,14 @@ def shared_data(relative: str) -> Path:
     if not path.exists():
         raise ConfigError(str(path), '', 'shared third-party data not found (set VT_SHARED_DATA to its folder)')
     return path
+
+
+def plain_fields(msg: Any) -> Any:
+    """A decoded message as nested plain values, to compare what different readers decode (rosbags'
+    dataclasses, mcap-ros2-support's classes, numpy arrays for sequences)."""
+    slots = getattr(msg, '__slots__', None) or getattr(msg, '__dataclass_fields__', None)
+    if slots is None:
+        if isinstance(msg, np.ndarray):
+            return msg.tolist()
+        return [plain_fields(m) for m in msg] if isinstance(msg, (list, tuple)) else msg
+    return {k: plain_fields(getattr(msg, k)) for k in slots if not k.startswith('_') and not k.isupper()}

@@ -120,6 +120,19 @@ def test_the_real_rerun_bags_compressed_image_is_replayed_as_a_compressed_image(
     assert stats.failures == 0 and stats.frames == 2, stats.reasons  # /image and /compressed_image, one each
     overlay = bag_info(tmp_path / 'out').topics['/compressed_overlay']
     assert (overlay.msgtype, overlay.count) == ('sensor_msgs/msg/CompressedImage', 1)
+    # copied topics keep the Humble bag's own schemas (a Humble Range has no `variance`): every
+    # message of the output decodes with mcap-ros2-support, which reads nothing but those schemas
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    source, out = bag_info(bag).topics, bag_info(tmp_path / 'out').topics
+    assert all(out[t].schema == source[t].schema for t in source)
+    decoded = 0
+    for path in sorted((tmp_path / 'out').glob('*.mcap')):
+        with path.open('rb') as stream:
+            for _ in make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+                decoded += 1
+    assert decoded == sum(t.count for t in out.values())
 
 
 def test_a_rig_type_that_contradicts_the_recording_is_an_error_naming_both(tmp_path: Path, capsys) -> None:

@@ -170,11 +170,11 @@ class Replayer:
 
     def _declare(self, writer: BagWriter) -> None:
         for topic, info in self.info.topics.items():
-            if topic not in self.stats.replaced:
-                writer.add_topic(topic, info.msgtype, info.qos or None)
+            if topic not in self.stats.replaced:  # copied bytes follow the source's definition: keep its schema
+                writer.add_topic(topic, info.msgtype, info.qos or None, schema=info.schema)
         for cam in self.rig.cameras:
-            if cam.image_topic in self.info.topics:
-                writer.add_topic(cam.overlay_topic, cam.msg_type)
+            if cam.image_topic in self.info.topics:  # drawn in place on the frame's bytes: the frame's schema
+                writer.add_topic(cam.overlay_topic, cam.msg_type, schema=self.info.topics[cam.image_topic].schema)
         if self.rig.overlay.tac_view:
             writer.add_topic(TAC_VIEW_TOPIC, 'sensor_msgs/msg/Image')
 

@@ -189,8 +189,9 @@ def test_param_overrides_name_nodes_by_name_or_full_name(tmp_path: Path) -> None
           - {package: vt_runtime, executable: topic_monitor, name: mon, namespace: /b}
           - {package: vt_runtime, executable: topic_monitor, name: other}
         '''))
-    assert parse_param_overrides(['other.period_s:=2.5', '/a/mon.topics:=[x, y]', 'other.x.y:=true'], graph) == {
-        2: {'period_s': 2.5, 'x.y': True}, 0: {'topics': ['x', 'y']}}
+    # (an unquoted y would be a bool, as rcl reads it)
+    assert parse_param_overrides(['other.period_s:=2.5', '/a/mon.topics:=[x, z]', 'other.x.y:=true'], graph) == {
+        2: {'period_s': 2.5, 'x.y': True}, 0: {'topics': ['x', 'z']}}
     with pytest.raises(ConfigError, match="'mon' is ambiguous"):
         parse_param_overrides(['mon.period_s:=1.0'], graph)
     with pytest.raises(ConfigError, match="no node 'ghost'"):

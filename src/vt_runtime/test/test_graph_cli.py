@@ -41,17 +41,17 @@ def test_run_replays_and_records(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert recorded.start_ns == bag_info(SAMPLE).start_ns  # on the bag's clock
 
 
-def test_a_recording_that_lost_topics_fails_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Service events rosbags cannot describe are refused by the recorder: said, and exit code 1."""
+def test_service_events_of_a_played_bag_are_recorded(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Service events rosbags cannot describe are recorded from the played bag's own schema."""
     from vt_msgs_py.testing import shared_data
 
     bag = shared_data('mcap/rosbag2_bag_with_topics_and_service_events')
     out = tmp_path / 'rec'
     code = main(['run', str(_graph(tmp_path)), '--bag', str(bag), '--record', str(out), '--no-progress'])
     printed = capsys.readouterr().out
-    assert code == 1, printed
-    assert 'FAILED: 0 dropped, 2 recording error(s)' in printed
-    assert set(bag_info(out).topics) >= {'/test_topic1', '/test_topic2'}
+    assert code == 0, printed
+    assert 'FAILED' not in printed
+    assert set(bag_info(out).topics) >= set(bag_info(bag).topics)
 
 
 def test_run_without_a_bag_for_a_duration_with_a_param_override(tmp_path: Path,
@@ -130,3 +130,35 @@ def test_the_console_script_is_installed() -> None:
     script = Path(sys.executable).parent / 'vt-graph'
     done = subprocess.run([str(script), 'run', '--help'], capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 0 and '--record OUT' in done.stdout and '--realtime, --no-realtime' in done.stdout
+
+
+@pytest.mark.parametrize('signame', ['SIGTERM', 'SIGHUP'])
+def test_a_stop_signal_finishes_the_recording_like_ctrl_c(tmp_path: Path, signame: str) -> None:
+    """What a supervisor sends (timeout, systemd, docker stop): the bag gets its summary and
+    metadata.yaml, and reads without a truncation warning."""
+    import signal
+    import time
+    import warnings
+
+    out = tmp_path / 'rec'
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'vt_runtime.cli.graph_cli', 'run', str(_graph(tmp_path)), '--bag', str(SAMPLE),
+         '--record', str(out), '--realtime', '--no-progress'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while not (out / 'rec_0.mcap').is_file() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        time.sleep(0.7)  # running, part of the way into the 3 s sample
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(getattr(signal, signame))
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode in (0, 1), stderr
+    assert '(interrupted)' in stdout, stdout + stderr
+    assert (out / 'metadata.yaml').is_file()
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')  # a truncated file would warn
+        info = bag_info(out)
+    assert 0 < info.message_count < 780 and f'recorded {info.message_count} messages' in stdout

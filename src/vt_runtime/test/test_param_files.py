@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -142,3 +143,34 @@ def test_command_line_values_parse_as_yaml() -> None:
     assert parse_param_value('[1, 2]') == [1, 2]
     with pytest.raises(ConfigError, match='one type'):
         parse_param_value('[1, a]', '--param', 'n.x')
+
+
+# What rcl_yaml_param_parser's get_value (rcl/src/parse.c: bool words, strtol base 0, strtod,
+# YAML's .inf/.nan) makes of each unquoted scalar; PyYAML's YAML 1.1 resolver differs on most.
+RCL_TYPES = [
+    ('5e-1', 0.5), ('1e-3', 0.001), ('1.0e3', 1000.0), ('1.', 1.0), ('.5', 0.5), ('-2.5E+2', -250.0),
+    ('inf', math.inf), ('-inf', -math.inf), ('.inf', math.inf), ('-.Inf', -math.inf), ('+.INF', math.inf),
+    ('0x1p3', 8.0), ('08', 8.0), ('9223372036854775808', 9223372036854775808.0),
+    ('y', True), ('Y', True), ('yes', True), ('On', True), ('n', False), ('N', False), ('off', False),
+    ('0x1F', 31), ('010', 8), ('-7', -7), ('+3', 3),
+    ('12:30', '12:30'), ('0b11', '0b11'), ('1_000', '1_000'), ('0o17', '0o17'), ('1e', '1e'),
+    ('1e999', '1e999'), ('2024-01-01', '2024-01-01'), ('abc', 'abc'),
+]
+
+
+@pytest.mark.parametrize(('text', 'expected'), RCL_TYPES)
+def test_unquoted_scalars_are_typed_as_rcl_types_them(text: str, expected: object) -> None:
+    for value in (parse_param_value(text), parse_params_text(f'n:\n  ros__parameters:\n    x: {text}\n', 'p.yaml')[0][1]['x']):
+        assert type(value) is type(expected) and value == expected, (text, value)
+
+
+def test_nan_and_quoted_values() -> None:
+    assert math.isnan(parse_param_value('nan')) and math.isnan(parse_param_value('.NaN'))
+    (entry,) = parse_params_text("n:\n  ros__parameters:\n    a: '5e-1'\n    b: \"y\"\n    c: ['1', '2']\n", 'q.yaml')
+    assert entry[1] == {'a': '5e-1', 'b': 'y', 'c': ['1', '2']}
+
+
+def test_a_params_file_with_scientific_notation_loads(tmp_path: Path) -> None:
+    path = tmp_path / 'gains.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    period_s: 5e-1\n    gains: [1e-3, 2.5e-2]\n    use_lut: y\n')
+    assert load_params_file(path, '/mon') == {'period_s': 0.5, 'gains': [0.001, 0.025], 'use_lut': True}

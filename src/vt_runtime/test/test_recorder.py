@@ -6,13 +6,17 @@ import warnings
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from vt_msgs_py.bag import bag_info, make_qos, open_bag
 from vt_msgs_py.errors import BagError
+from vt_msgs_py.testing import plain_fields, shared_data
 from vt_msgs_py.typestore import new_message
 from vt_runtime.context import LATCHED, RELIABLE, SENSOR_DATA
 from vt_runtime.executor import Executor
+from vt_runtime.player import Player
 from vt_runtime.recorder import Recorder, to_bag_qos
 
 T0 = 1_700_000_000_000_000_000
@@ -83,20 +87,71 @@ def test_a_folder_in_use_is_refused(tmp_path: Path) -> None:
         Recorder(Executor(), tmp_path / 'used')
 
 
-def test_a_topic_the_bag_cannot_describe_is_refused_counted_and_the_rest_recorded(tmp_path):
-    """A real Jazzy recording with service events: rosbags cannot generate the definition of
-    test_msgs/srv/BasicTypes_Event, so those topics are refused (once each, counted), not lost silently."""
-    from vt_msgs_py.bag import open_bag
-    from vt_msgs_py.testing import shared_data
-    from vt_runtime.executor import Executor
-    from vt_runtime.player import Player
-    from vt_runtime.recorder import Recorder
 
+def test_a_replayed_humble_bag_is_recorded_under_its_own_schemas(tmp_path: Path) -> None:
+    """Humble's sensor_msgs/Range has no ``variance``: the copied bytes keep Humble's schema, so
+    the recording decodes in our reader, rosbags and mcap-ros2-support (under Jazzy's it did not)."""
+    bag = shared_data('mcap/rerun_rosbag2_humble_sensor_msgs')
+    ex = Executor()
+    got: list[object] = []  # /joint_state decoded and delivered, the rest copied unread
+    ex.create_context('probe').create_subscription('sensor_msgs/msg/JointState', '/joint_state', got.append,
+                                                   SENSOR_DATA)
+    recorder = Recorder(ex, tmp_path / 'rec')
+    player = Player(ex, bag, recorder=recorder)
+    assert player.play()
+    ex.spin_for(0.1)  # play() returns when the clock reaches the last stamp; its events run in this spin
+    recorder.finish()
+    assert got and player.decoded == len(got) and player.copied_raw > 0
+    assert recorder.errors == recorder.dropped == 0
+    source, copy = bag_info(bag), bag_info(tmp_path / 'rec')
+    for topic, info in source.topics.items():
+        assert copy.topics[topic].schema == info.schema, topic
+    ours = [(m.topic, m.data, plain_fields(m.decode())) for m in open_bag(tmp_path / 'rec') if m.topic in source.topics]
+    assert ours == [(m.topic, m.data, plain_fields(m.decode())) for m in open_bag(bag)]
+    with AnyReader([tmp_path / 'rec']) as reader:
+        ranges = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == '/range']
+    assert len(ranges) == source.topics['/range'].count and ranges[0].header.frame_id == 'base_link'
+    with (tmp_path / 'rec' / 'rec_0.mcap').open('rb') as f:
+        decoded = [d for _, c, _, d in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
+                   if c.topic == '/range']
+    assert [d.range for d in decoded] == [r.range for r in ranges]
+
+
+def test_service_event_topics_of_a_played_bag_are_recorded_from_its_schema(tmp_path: Path) -> None:
+    """A real Jazzy recording with service events: rosbags cannot generate the definition of
+    test_msgs/srv/BasicTypes_Event, but the bag carries it: every topic is recorded."""
     bag = shared_data('mcap/rosbag2_bag_with_topics_and_service_events')
     executor = Executor()
     recorder = Recorder(executor, tmp_path / 'out')
     assert Player(executor, bag, recorder=recorder).play()
     recorder.finish()
-    assert recorder.errors == 2 and recorder.skipped == 8  # two service-event topics, 4 events each
-    assert sorted(m.topic for m in open_bag(tmp_path / 'out')) == ['/test_topic1', '/test_topic2']
-    assert recorder.dropped == 0 and recorder.message_count == 2
+    assert recorder.errors == recorder.skipped == recorder.dropped == 0
+    assert sorted(m.topic for m in open_bag(tmp_path / 'out')) == sorted(m.topic for m in open_bag(bag))
+    assert recorder.message_count == 10
+    events = [plain_fields(m.decode()) for m in open_bag(tmp_path / 'out', '/test_service2/_service_event')]
+    assert len(events) == 4
+    assert events == [plain_fields(m.decode()) for m in open_bag(bag, '/test_service2/_service_event')]
+
+
+def test_offline_replay_waits_for_the_writer_instead_of_dropping(tmp_path: Path) -> None:
+    """On the simulated clock the recorder has no deadline: with a queue of one byte every message
+    waits for the one before it to be written, and all 780 of the sample are recorded."""
+    sample = Path(__file__).parents[3] / 'data' / 'sample'
+    ex = Executor()
+    recorder = Recorder(ex, tmp_path / 'rec', max_queued_bytes=1)
+    assert Player(ex, sample, recorder=recorder).play()
+    recorder.finish()
+    assert recorder.dropped == recorder.errors == 0 and recorder.message_count == 780
+    assert sum(1 for _ in open_bag(tmp_path / 'rec')) == 780
+
+
+def test_on_the_wall_clock_a_full_queue_still_drops_and_counts(tmp_path: Path) -> None:
+    ex = Executor(realtime=True)
+    recorder = Recorder(ex, tmp_path / 'rec', max_queued_bytes=4096)
+    payload = b'\x00\x01\x00\x00' + bytes(1020)
+    with recorder._writer._cond:  # private: holds the writing thread off without sleeping on a race
+        for i in range(10):
+            recorder.write_raw('/blob', 'std_msgs/msg/ByteMultiArray', payload, T0 + i)
+    recorder.finish()
+    assert (recorder.message_count, recorder.dropped) == (4, 6)
+    ex.shutdown()

@@ -13,13 +13,22 @@ same graph would, so this follows ``rcl_yaml_param_parser`` and rclpy's override
   (``camera: {fps: 15}`` is ``camera.fps``);
 * values are bool, int, float, string or a non-empty list of one of those; rcl refuses
   ``null``, empty lists, mixed lists and lists of lists, and so do we, naming file, line and key;
+* an unquoted value is typed as rcl's ``get_value`` (``parse.c``) types it, not by YAML 1.1:
+  the words ``true/True/TRUE/yes/Yes/YES/y/Y/on/On/ON`` (and their false counterparts, ``n``
+  and ``N`` included) are bools; then C ``strtol(value, 0)`` (decimal, ``0x`` hex, ``0`` octal;
+  no ``_``, no ``0b``) in int64 range is an int; then ``strtod`` (``5e-1``, ``1.``, ``inf``,
+  ``nan``, hex floats, and YAML's ``.inf``/``-.inf``/``.nan``) without overflow is a float;
+  anything else (``12:30``, ``1_000``, ``0b11``) is a string; a quoted value is always a string.
+  ``~`` and ``null`` are refused (rcl would make them the string ``'null'``, never what was meant);
 * entries are applied in file order, later ones overriding earlier ones (files given later
   override files given earlier).
 """
 
 from __future__ import annotations
 
+import math
 import re
+import sys
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -40,8 +49,59 @@ class _Loc:
         self.text = f'{source}:{node.start_mark.line + 1}'
 
 
+_TRUE = frozenset(['Y', 'y', 'yes', 'Yes', 'YES', 'true', 'True', 'TRUE', 'on', 'On', 'ON'])
+_FALSE = frozenset(['N', 'n', 'no', 'No', 'NO', 'false', 'False', 'FALSE', 'off', 'Off', 'OFF'])
+_NULL = frozenset(('', '~', 'null', 'Null', 'NULL'))
+_C_SPACE = '[ \t\n\v\f\r]*'
+#: what C's strtol(value, &end, 0) consumes whole (with its leading white space)
+_STRTOL = re.compile(_C_SPACE + r'([+-]?)(0[xX][0-9a-fA-F]+|0[0-7]*|[1-9][0-9]*)')
+#: what C's strtod consumes whole: decimal, hex, inf/infinity, nan/nan(chars), any case
+_STRTOD = re.compile(
+    _C_SPACE + r'[+-]?(?:(?P<dec>(?:[0-9]+\.?[0-9]*|\.[0-9]+))(?:[eE][+-]?[0-9]+)?'
+    r'|0[xX](?P<hex>[0-9a-fA-F]+\.?[0-9a-fA-F]*|\.[0-9a-fA-F]+)(?:[pP][+-]?[0-9]+)?'
+    r'|(?P<inf>[iI][nN][fF](?:[iI][nN][iI][tT][yY])?)|[nN][aA][nN](?:\([0-9A-Za-z_]*\))?)')
+_YAML_FLOATS = {f'{sign}.{word}': float(f'{sign or "+"}{word}') for sign in ('', '+', '-')
+                for word in ('inf', 'Inf', 'INF')} | {'.nan': math.nan, '.NaN': math.nan, '.NAN': math.nan}
+
+
+def rcl_scalar(text: str, quoted: bool) -> bool | int | float | str | None:
+    """Type one scalar as ``rcl_yaml_param_parser``'s ``get_value`` does (``None``: a null).
+
+    :param text: the scalar as written (without quotes).
+    :param quoted: it was single- or double-quoted (always a string then).
+    """
+    if quoted:
+        return text
+    if text in _NULL:
+        return None
+    if text in _TRUE:
+        return True
+    if text in _FALSE:
+        return False
+    match = _STRTOL.fullmatch(text)
+    if match:
+        digits = match[2]
+        base = 16 if digits[:2] in ('0x', '0X') else 8 if len(digits) > 1 and digits[0] == '0' else 10
+        value = int(digits[2:] if base == 16 else digits, base) * (-1 if match[1] == '-' else 1)
+        if -(2**63) <= value < 2**63:
+            return value  # out of range is ERANGE in strtol: rcl tries strtod next
+    if text in _YAML_FLOATS:
+        return _YAML_FLOATS[text]
+    match = _STRTOD.fullmatch(text)
+    if match is None:
+        return text
+    body = text.strip()
+    value = float.fromhex(body) if match['hex'] is not None else float(body)
+    mantissa = match['dec'] or match['hex']
+    if math.isinf(value) and match['inf'] is None:
+        return text  # overflow: strtod's ERANGE, a string to rcl
+    if mantissa and abs(value) < sys.float_info.min and re.search('[1-9a-fA-F]', mantissa):
+        return text  # underflow: ERANGE too
+    return value
+
+
 def _construct_scalar(node: yaml.ScalarNode) -> Any:
-    return yaml.SafeLoader(stream='').construct_object(node, deep=True)
+    return rcl_scalar(node.value, node.style in ("'", '"'))
 
 
 def _compose(text: str, source: str) -> yaml.Node | None:

@@ -38,7 +38,8 @@ class Player:
     :param bag: a rosbag2 folder or ``.mcap`` file.
     :param topics: play only these topics (bag names, before remapping); ``None``: all.
     :param remap: ``{bag topic: graph topic}``.
-    :param recorder: also copy the played messages into this recording (raw bytes, no re-encode).
+    :param recorder: also copy the played messages into this recording (raw bytes, no re-encode,
+        under the bag's own schema for each topic).
     :param offset_ns: added to every log time; ``None``: 0 on a bag-clock executor, and
         ``now - first log time`` on a real-time one (the bag starts playing now).
     :param lookahead_s: bag time injected ahead of the executor's clock, seconds.
@@ -78,7 +79,7 @@ class Player:
         if recorder is not None:
             for name, topic in self.info.topics.items():
                 if wanted is None or name in wanted:
-                    recorder.declare(self._remap.get(name, name), topic.msgtype, topic.qos)
+                    recorder.declare(self._remap.get(name, name), topic.msgtype, topic.qos, schema=topic.schema)
 
     @property
     def offset_ns(self) -> int:

@@ -6,7 +6,10 @@ when replaying, the wall clock in real time). Messages that a :class:`~vt_runtim
 injects unchanged are written from their original CDR bytes (no re-serialization), and topics
 nobody subscribes to are copied raw without ever being decoded. Compression and disk writes run
 on a writer thread (:class:`~vt_msgs_py.bag.background.BackgroundBagWriter`), so a slow disk
-never delays the graph's callbacks; what a full queue or a failing disk drops is counted.
+never delays the graph's callbacks; what a full queue or a failing disk drops is counted. On the
+simulated clock (offline replay) nothing has a deadline, so a full queue makes the graph wait for
+the disk instead: such a recording drops nothing. Topics copied from a played bag are declared
+with that bag's schema, so their bytes stay decodable when the bag is not Jazzy's (Humble).
 """
 
 from __future__ import annotations
@@ -20,8 +23,8 @@ from typing import Any
 
 from rosbags.interfaces import Qos
 
-from vt_msgs_py.bag import BagWriter, make_qos
-from vt_msgs_py.bag.background import BackgroundBagWriter
+from vt_msgs_py.bag import BagWriter, TopicSchema, make_qos
+from vt_msgs_py.bag.background import DEFAULT_MAX_QUEUED_BYTES, BackgroundBagWriter
 from vt_msgs_py.errors import VtError
 from vt_runtime.context import Durability, QoS, Reliability
 
@@ -58,16 +61,20 @@ class Recorder:
     :param folder: the bag folder to create (must not exist or be empty).
     :param topics: record only these topics (``None``: all).
     :param exclude: never record these topics.
+    :param max_queued_bytes: message bytes the writer thread may lag behind; past it, messages
+        are dropped (counted) on the wall clock, and the graph waits on the simulated clock.
     :param writer_options: passed to :class:`~vt_msgs_py.bag.BagWriter` (chunk size, compression...).
     :raises BagError: if the folder cannot be created.
     """
 
     def __init__(self, executor: Any, folder: str | os.PathLike[str], *, topics: Iterable[str] | None = None,
-                 exclude: Iterable[str] = (), **writer_options: Any) -> None:
+                 exclude: Iterable[str] = (), max_queued_bytes: int = DEFAULT_MAX_QUEUED_BYTES,
+                 **writer_options: Any) -> None:
         self.folder = Path(folder)
         writer = BagWriter(self.folder, **writer_options)
         writer.open()  # the folder exists (or the error is raised) before the first message
-        self._writer = BackgroundBagWriter(writer)
+        self._writer = BackgroundBagWriter(writer, max_queued_bytes,
+                                           block_when_full=not getattr(executor, 'realtime', False))
         self._executor = executor
         self._only = frozenset(topics) if topics is not None else None
         self._exclude = frozenset(exclude)
@@ -95,8 +102,13 @@ class Recorder:
     def wants(self, topic: str) -> bool:
         return topic not in self._exclude and (self._only is None or topic in self._only)
 
-    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None) -> bool:
-        """Register a topic before its first message (e.g. with the source bag's offered QoS).
+    def declare(self, topic: str, msgtype: str, qos: Iterable[Qos] | None = None, *,
+                schema: TopicSchema | None = None) -> bool:
+        """Register a topic before its first message (e.g. with the source bag's offered QoS and schema).
+
+        ``schema`` (a played bag's :attr:`TopicInfo.schema <vt_msgs_py.bag.TopicInfo.schema>`) is
+        recorded for the topic in place of Jazzy's definition: its messages are copied from that
+        bag's bytes, which follow that bag's definition.
 
         A type the typestore does not know yet may become known with the topic's first message
         (a played bag's own definitions are registered as its channels are read), so a failure
@@ -113,7 +125,7 @@ class Recorder:
             profiles = (tuple(qos or ()) or (deferred[0] if deferred else None)
                         or offered_qos(self._executor, topic) or None)
             try:
-                self._writer.add_topic(topic, msgtype, profiles)
+                self._writer.add_topic(topic, msgtype, profiles, schema=schema)
             except VtError as exc:
                 self._deferred[topic] = (profiles, exc)
                 return False

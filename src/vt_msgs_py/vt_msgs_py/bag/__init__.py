@@ -22,6 +22,7 @@ from vt_msgs_py.bag.metadata import (
 from vt_msgs_py.bag.qos import default_qos, make_qos, qos_from_yaml, qos_to_list, qos_to_yaml
 from vt_msgs_py.bag.reader import BagInfo, TopicInfo, bag_info, bag_topics, open_bag
 from vt_msgs_py.bag.records import DEFAULT_RECORD_SIZE_LIMIT, BagTruncatedWarning, BagWarning
+from vt_msgs_py.bag.schema import TopicSchema
 from vt_msgs_py.bag.writer import DEFAULT_CHUNK_SIZE, BagWriter
 
 __all__ = [
@@ -39,6 +40,7 @@ __all__ = [
     'ForeignBagMessage',
     'TopicInfo',
     'TopicMetadata',
+    'TopicSchema',
     'bag_info',
     'bag_topics',
     'decode_message',

@@ -12,8 +12,10 @@ Misuse is refused on the caller, at once, as ``BagWriter`` refuses it (a bad tim
 written with two types, a type the typestore cannot describe, a message that does not
 serialize). The queue is bounded in bytes, as rosbag2's cache is (``max_cache_size``): when the
 disk cannot keep up for longer than the queue holds, new messages are dropped and counted in
-:attr:`BackgroundBagWriter.dropped` rather than stalling the robot or growing without limit. A
-failure on the writing thread (disk full) is kept in :attr:`error`, every later message is
+:attr:`BackgroundBagWriter.dropped` rather than stalling the robot or growing without limit.
+With ``block_when_full=True`` (replay on a simulated clock, which has no deadline to miss) the
+caller waits for room instead, and nothing is dropped. A failure on the writing thread (disk
+full) is kept in :attr:`error`; the messages of the chunk that failed and every later one are
 dropped and counted, and :meth:`finish` raises it: nothing is lost silently. What was queued
 is on disk only once :meth:`finish` (or a :meth:`flush` and the queue draining) has happened, so
 a crash of the process loses the queue as well as the open chunk.
@@ -22,12 +24,14 @@ a crash of the process loses the queue as well as the open chunk.
 from __future__ import annotations
 
 import collections
+import functools
 import logging
 import threading
 from collections.abc import Callable
 from typing import Any
 
-from vt_msgs_py.bag.writer import BagWriter, checked_stamp
+from vt_msgs_py.bag.schema import TopicSchema, checked_stamp, is_jazzy
+from vt_msgs_py.bag.writer import BagWriter
 from vt_msgs_py.errors import BagError, VtError
 
 _LOG = logging.getLogger('vt.bag.background')
@@ -39,19 +43,27 @@ class BackgroundBagWriter:
     """Queue writes for a :class:`BagWriter` and perform them on a thread of its own.
 
     :param writer: a new, unopened or open ``BagWriter`` (used only by the writing thread from now on).
-    :param max_queued_bytes: message bytes the queue may hold before new messages are dropped.
+    :param max_queued_bytes: message bytes the queue may hold before new messages are dropped (or,
+        with ``block_when_full``, before the caller waits).
+    :param block_when_full: make :meth:`write_raw` wait until the queue has room instead of
+        dropping: for callers without a deadline (a replay on the simulated clock).
     """
 
-    def __init__(self, writer: BagWriter, max_queued_bytes: int = DEFAULT_MAX_QUEUED_BYTES) -> None:
+    def __init__(self, writer: BagWriter, max_queued_bytes: int = DEFAULT_MAX_QUEUED_BYTES,
+                 *, block_when_full: bool = False) -> None:
         if max_queued_bytes <= 0:
             raise ValueError(f'max_queued_bytes must be positive, got {max_queued_bytes}')
         self.writer = writer
         self.folder = writer.folder
         self.max_queued_bytes = max_queued_bytes
+        self.block_when_full = block_when_full
         self._queue: collections.deque[tuple[Callable[..., Any], tuple[Any, ...], int]] = collections.deque()
         self._queued_bytes = 0
-        self._types: dict[str, str] = {}
-        self._cond = threading.Condition()
+        self._types: dict[str, tuple[str, bool]] = {}  # topic -> (type, its schema is the typestore's)
+        lock = threading.RLock()
+        self._cond = threading.Condition(lock)  # the writing thread waits here for work
+        self._room = threading.Condition(lock)  # a blocking caller waits here for queue space
+        self._handed = 0  # messages the writing thread passed to the writer
         self._closing = False
         self._finished = False
         #: messages refused because the queue was full or the writing thread had failed
@@ -65,11 +77,11 @@ class BackgroundBagWriter:
         self._thread.start()
 
     # --- the BagWriter API, queued --------------------------------------------------------------
-    def add_topic(self, topic: str, msgtype: str, qos: Any = None) -> None:
+    def add_topic(self, topic: str, msgtype: str, qos: Any = None, *, schema: TopicSchema | None = None) -> None:
         """Declare a topic (see :meth:`BagWriter.add_topic`); a second type for it is refused here."""
         with self._cond:
-            self._declare(topic, msgtype)
-            self._put(self.writer.add_topic, (topic, msgtype, qos), 0)
+            self._declare(topic, msgtype, schema)
+            self._put(functools.partial(self.writer.add_topic, schema=schema), (topic, msgtype, qos), 0)
 
     def set_custom_data(self, key: str, value: str) -> None:
         if not isinstance(key, str) or not isinstance(value, str):
@@ -83,12 +95,19 @@ class BackgroundBagWriter:
     def write(self, topic: str, msg: Any, log_time_ns: int, msgtype: str | None = None,
               publish_time_ns: int | None = None) -> bool:
         """Serialize ``msg`` now (on the caller: it may be reused after this call) and queue it."""
+        declared = self._types.get(topic)
+        if declared is not None and not declared[1]:
+            raise BagError(f"{self.writer.path}: {topic}: declared with its source bag's definition of "
+                           f"{declared[0]}, which is not the typestore's: only raw copies can be written to it")
         msgtype, data = self.writer.serialize(topic, msg, msgtype)
         return self.write_raw(topic, msgtype, data, log_time_ns, publish_time_ns)
 
     def write_raw(self, topic: str, msgtype: str, data: bytes | bytearray | memoryview, log_time_ns: int,
                   publish_time_ns: int | None = None) -> bool:
-        """Queue serialized CDR; False (and :attr:`dropped` + 1) when the queue is full or writing failed."""
+        """Queue serialized CDR; False (and :attr:`dropped` + 1) when the queue is full or writing failed.
+
+        With ``block_when_full`` a full queue makes this wait for the writing thread instead.
+        """
         checked_stamp('log_time_ns', log_time_ns)
         if publish_time_ns is not None:
             checked_stamp('publish_time_ns', publish_time_ns)
@@ -99,6 +118,10 @@ class BackgroundBagWriter:
         with self._cond:
             self._check_open()
             self._declare(topic, msgtype)
+            if self.block_when_full:
+                while self.error is None and self._queue and self._queued_bytes + size > self.max_queued_bytes:
+                    self._room.wait()
+                self._check_open()
             if self.error is not None or (self._queue and self._queued_bytes + size > self.max_queued_bytes):
                 self.dropped += 1
                 if self.dropped == 1 or self.dropped % 1000 == 0:
@@ -132,7 +155,9 @@ class BackgroundBagWriter:
         try:
             self.writer.finish()
         except (VtError, OSError) as exc:
-            self.error = self.error or exc
+            if self.error is None:
+                self.error = exc
+                self._count_unsaved()
         if self.error is not None:
             raise self.error
 
@@ -149,14 +174,17 @@ class BackgroundBagWriter:
             self._queue.append((call, args, size))
             self._cond.notify()
 
-    def _declare(self, topic: str, msgtype: str) -> None:
+    def _declare(self, topic: str, msgtype: str, schema: TopicSchema | None = None) -> None:
         """Refuse, on the caller, a second type for a topic or a type the bag cannot describe."""
         known = self._types.get(topic)
         if known is None:
-            self.writer.definition(topic, msgtype)  # raises BagError now, not once per message later
-            self._types[topic] = msgtype
-        elif known != msgtype:
-            raise BagError(f'{self.writer.path}: topic {topic!r} is {known}, cannot also write {msgtype}')
+            if schema is None:
+                self.writer.definition(topic, msgtype)  # raises BagError now, not once per message later
+            elif schema.name != msgtype:
+                raise BagError(f'{self.writer.path}: topic {topic!r} is {msgtype}, its schema is of {schema.name!r}')
+            self._types[topic] = (msgtype, schema is None or is_jazzy(schema))
+        elif known[0] != msgtype:
+            raise BagError(f'{self.writer.path}: topic {topic!r} is {known[0]}, cannot also write {msgtype}')
 
     def _check_open(self) -> None:
         if self._finished:
@@ -173,12 +201,15 @@ class BackgroundBagWriter:
             lost = False
             try:
                 if self.error is None:
+                    self._handed += bool(size)
                     call(*args)
                 else:
                     lost = bool(size)
             except Exception as exc:  # noqa: BLE001 - disk full, or a bug: never a silently dead thread
                 # the caller checked stamps, types and data, so anything raised here concerns the file
-                self.error, lost = exc, bool(size)
+                with self._cond:
+                    self.error = exc
+                    self._count_unsaved()
                 _LOG.error('%s: writing failed, later messages are dropped: %s: %s', self.folder,
                            type(exc).__name__, exc)
             with self._cond:
@@ -186,3 +217,12 @@ class BackgroundBagWriter:
                 if lost:
                     self.dropped += 1
                     self.message_count -= 1
+                self._room.notify_all()
+
+    def _count_unsaved(self) -> None:
+        """After a file failure: the messages handed over that the file does not hold (the failed
+        chunk's, the one being written) move from :attr:`message_count` to :attr:`dropped`."""
+        unsaved = self._handed - self.writer.saved_message_count
+        self.message_count -= unsaved
+        self.dropped += unsaved
+        self._handed -= unsaved

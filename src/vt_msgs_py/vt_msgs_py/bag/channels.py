@@ -26,6 +26,8 @@ class ChannelInfo(NamedTuple):
     msgtype: str
     message_encoding: str
     metadata: dict[str, str]
+    #: its schema record (``None`` for a channel without one)
+    schema: Schema | None = None
 
 
 # A block is a chunk (or a top-level message): its first log time, its file offset, and a loader
@@ -62,7 +64,7 @@ class Definitions:
                 'which no record defines'
             )
         msgtype = schema.name if schema else ''
-        return ChannelInfo(channel.topic, msgtype, channel.message_encoding, dict(channel.metadata))
+        return ChannelInfo(channel.topic, msgtype, channel.message_encoding, dict(channel.metadata), schema)
 
     def convert(self, record: Message, offset: int, topics: frozenset[str] | None) -> BagMessage | None:
         """The BagMessage for ``record``, or ``None`` when its topic is not wanted."""

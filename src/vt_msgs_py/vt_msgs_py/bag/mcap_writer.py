@@ -217,6 +217,11 @@ class McapWriter:
         self._metadata_indexes.append(MetadataIndex(offset=offset, length=length, name=name))
         self._metadata += 1
 
+    @property
+    def chunk_message_count(self) -> int:
+        """Messages in the open chunk."""
+        return self._chunk_messages
+
     def flush(self) -> None:
         """Close the open chunk (if it holds a message) and flush the stream."""
         self._close_chunk()

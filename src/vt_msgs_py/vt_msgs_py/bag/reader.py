@@ -22,6 +22,7 @@ from rosbags.interfaces import Qos
 from vt_msgs_py.bag.message import BagMessage
 from vt_msgs_py.bag.metadata import METADATA_FILE, BagMetadata, metadata_from_dict, read_metadata
 from vt_msgs_py.bag.qos import qos_from_yaml
+from vt_msgs_py.bag.schema import TopicSchema
 from vt_msgs_py.bag.source import DEFAULT_RECORD_SIZE_LIMIT, FileSummary, McapFile
 from vt_msgs_py.errors import BagError
 
@@ -36,11 +37,15 @@ class TopicInfo(NamedTuple):
     :ivar msgtype: ROS 2 type name, e.g. ``'sensor_msgs/msg/Image'``.
     :ivar count: number of messages.
     :ivar qos: the offered QoS profiles recorded for it (possibly empty).
+    :ivar schema: its schema as recorded (definition text and type hash): what a copy of its
+        messages into another bag declares (``BagWriter.add_topic(..., schema=...)``); ``None``
+        when its channel has none.
     """
 
     msgtype: str
     count: int
     qos: tuple[Qos, ...]
+    schema: TopicSchema | None = None
 
 
 class BagInfo(NamedTuple):
@@ -101,12 +106,19 @@ def bag_info(path: BagSource, *, record_size_limit: int = DEFAULT_RECORD_SIZE_LI
     files, meta = _locate(path, record_size_limit)
     summaries = [f.summary() for f in files]
     meta_qos = {t.name: t.offered_qos_profiles for t in meta.topics} if meta else {}
+    meta_hash = {t.name: t.type_description_hash for t in meta.topics} if meta else {}
     types: dict[str, str] = {}
+    schemas: dict[str, TopicSchema] = {}
     counts: dict[str, int] = {}
     qos: dict[str, tuple[Qos, ...]] = {}
     for file, summary in zip(files, summaries, strict=True):
         for cid, channel in summary.channels.items():
             types.setdefault(channel.topic, channel.msgtype)
+            if channel.schema is not None and channel.topic not in schemas:
+                type_hash = channel.metadata.get('topic_type_hash') or meta_hash.get(channel.topic, '')
+                schemas[channel.topic] = TopicSchema(
+                    channel.schema.name, channel.schema.encoding, bytes(channel.schema.data), type_hash
+                )
             counts[channel.topic] = counts.get(channel.topic, 0) + summary.counts.get(cid, 0)
             if not qos.get(channel.topic):
                 text = channel.metadata.get('offered_qos_profiles', '')
@@ -121,7 +133,7 @@ def bag_info(path: BagSource, *, record_size_limit: int = DEFAULT_RECORD_SIZE_LI
         end_ns=end,
         duration_ns=end - start,
         message_count=sum(counts.values()),
-        topics={t: TopicInfo(types[t], counts[t], qos[t]) for t in sorted(types)},
+        topics={t: TopicInfo(types[t], counts[t], qos[t], schemas.get(t)) for t in sorted(types)},
         custom_data=dict(meta.custom_data) if meta else _embedded_custom_data(summaries),
         files=tuple(f.name for f in files),
     )

@@ -20,21 +20,21 @@ lose what the OS had not written yet.)
 from __future__ import annotations
 
 import contextlib
-import functools
-import numbers
+import logging
 import os
 import struct
 from collections.abc import Iterable, Iterator
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any
+from typing import Any
 
 from mcap.writer import LIBRARY_IDENTIFIER
 from rosbags.interfaces import Qos
 from rosbags.serde import SerdeError
 from rosbags.typesys.base import TypesysError
 
+from vt_msgs_py.bag.diskfile import DiskFile
 from vt_msgs_py.bag.mcap_writer import McapWriter
 from vt_msgs_py.bag.metadata import (
     BagMetadata,
@@ -44,13 +44,15 @@ from vt_msgs_py.bag.metadata import (
     write_metadata,
 )
 from vt_msgs_py.bag.qos import default_qos, dump_yaml, qos_to_yaml
+from vt_msgs_py.bag.schema import TopicSchema, checked_stamp, is_jazzy, jazzy_schema
 from vt_msgs_py.errors import BagError
 from vt_msgs_py.typestore import typestore
 
 DEFAULT_CHUNK_SIZE = 2**20  # bytes; mcap's own default
 _COMPRESSION = {'zstd': 'zstd', 'lz4': 'lz4', 'none': '', '': ''}  # our name -> MCAP's
 _MESSAGE_OVERHEAD = 31  # bytes of an MCAP Message record besides its data
-_UINT64 = 2**64
+__all__ = ['DEFAULT_CHUNK_SIZE', 'BagWriter', 'TopicSchema', 'checked_stamp']
+_LOG = logging.getLogger('vt.bag.writer')
 
 try:
     _VERSION = version('vt_msgs_py')
@@ -61,11 +63,12 @@ except PackageNotFoundError:  # running from a source tree that was never instal
 class _Topic:
     """A declared topic: its channel and what metadata.yaml will say about it."""
 
-    def __init__(self, channel_id: int, msgtype: str, qos: tuple[Qos, ...], type_hash: str) -> None:
+    def __init__(self, channel_id: int, msgtype: str, qos: tuple[Qos, ...], type_hash: str, jazzy: bool) -> None:
         self.channel_id = channel_id
         self.msgtype = msgtype
         self.qos = qos
         self.type_hash = type_hash
+        self.jazzy = jazzy  # the schema is the typestore's: serialized messages fit it
         self.count = 0
 
 
@@ -118,10 +121,13 @@ class BagWriter:
         self._custom: dict[str, str] = {}
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
-        self._stream: IO[bytes] | None = None
+        self._stream: DiskFile | None = None
+        self._failure: BagError | None = None  # the disk failed: the file is closed after its last good chunk
+        self._saved = 0  # messages in the chunks the OS has taken
+        self._good_end = 0  # file offset after the last of those chunks
         self._mcap: McapWriter | None = None
         self._topics: dict[str, _Topic] = {}
-        self._schemas: dict[str, int] = {}
+        self._schemas: dict[TopicSchema, int] = {}  # one schema record per distinct definition
         self._chunk_bytes = 0
         self._chunk_min: int | None = None
         self._chunk_max = 0
@@ -144,19 +150,38 @@ class BagWriter:
         self._check_open()
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            self._stream = open(self.path, 'xb')  # noqa: SIM115 - closed by finish()
+            self._stream = DiskFile(self.path)  # closed by finish()
+            self._mcap = McapWriter(self._stream, _COMPRESSION[self._compression], self._chunk_size)
+            self._mcap.start(profile='ros2', library=f'vt_msgs_py/{_VERSION} (records: {LIBRARY_IDENTIFIER})')
         except OSError as exc:
             raise BagError(f'{self.path}: cannot create: {exc.strerror}') from None
-        self._mcap = McapWriter(self._stream, _COMPRESSION[self._compression], self._chunk_size)
-        self._mcap.start(profile='ros2', library=f'vt_msgs_py/{_VERSION} (records: {LIBRARY_IDENTIFIER})')
+        self._good_end = self._stream.tell()
 
-    def add_topic(self, topic: str, msgtype: str, qos: Qos | Iterable[Qos] | None = None) -> None:
+    def add_topic(
+        self,
+        topic: str,
+        msgtype: str,
+        qos: Qos | Iterable[Qos] | None = None,
+        *,
+        schema: TopicSchema | None = None,
+    ) -> None:
         """Declare a topic (optional: the first write declares it with the default QoS).
 
+        A topic copied from another recording (:meth:`write_raw` of its bytes) is declared with
+        that recording's schema, ``schema=bag_info(source).topics[topic].schema``: its bytes follow
+        the source's definition, which for another distro's bag is not Jazzy's (a Humble
+        ``sensor_msgs/Range`` has no ``variance``), and a type rosbags cannot describe (service
+        events) is recorded from it too. Such a topic takes only raw copies, unless its schema is
+        exactly the typestore's.
+
         :param topic: topic name, e.g. ``'/vt/taxels'``.
-        :param msgtype: ROS 2 type known to the typestore, e.g. ``'vt_msgs/msg/TaxelArray'``.
+        :param msgtype: ROS 2 type, e.g. ``'vt_msgs/msg/TaxelArray'``: known to the typestore,
+            unless ``schema`` is given.
         :param qos: offered profile(s) to record; ``None``: reliable, volatile, keep-last 5.
-        :raises BagError: the topic was declared with another type, or the type is unknown.
+        :param schema: the source bag's schema and type hash for the topic (written unchanged);
+            ``None``: the typestore's definition of ``msgtype`` and its RIHS01 hash.
+        :raises BagError: the topic was declared with another type, the type is unknown (and no
+            schema given), or ``schema`` is of another type.
         """
         if not isinstance(topic, str) or not topic:
             raise ValueError(f'topic must be a non-empty name, got {topic!r}')
@@ -167,27 +192,37 @@ class BagWriter:
                     f'{self.path}: topic {topic!r} is {known.msgtype}, cannot also write {msgtype}'
                 )
             return
+        if schema is None:
+            schema = jazzy_schema(f'{self.path}: ', topic, msgtype)
+            jazzy = True
+        else:
+            if schema.name != msgtype:
+                raise BagError(f'{self.path}: topic {topic!r} is {msgtype}, its schema is of {schema.name!r}')
+            schema = TopicSchema(schema.name, schema.encoding, bytes(schema.data), schema.type_hash)
+            jazzy = is_jazzy(schema)
+            if jazzy and not schema.type_hash:
+                schema = jazzy_schema('', topic, msgtype)
         self.open()
         assert self._mcap is not None
-        msgdef, type_hash = self.definition(topic, msgtype)
         if qos is None:
             profiles: tuple[Qos, ...] = (default_qos(),)
         elif isinstance(qos, Qos):
             profiles = (qos,)
         else:
             profiles = tuple(qos)
-        schema_id = self._schemas.get(msgtype)
+        key = schema._replace(type_hash='')
+        schema_id = self._schemas.get(key)
         if schema_id is None:
-            schema_id = self._mcap.register_schema(msgtype, 'ros2msg', msgdef.encode())
-            self._schemas[msgtype] = schema_id
-        metadata = {'offered_qos_profiles': qos_to_yaml(profiles), 'topic_type_hash': type_hash}
+            schema_id = self._mcap.register_schema(schema.name, schema.encoding, schema.data)
+            self._schemas[key] = schema_id
+        metadata = {'offered_qos_profiles': qos_to_yaml(profiles), 'topic_type_hash': schema.type_hash}
         channel_id = self._mcap.register_channel(topic, 'cdr', schema_id, metadata)
-        self._topics[topic] = _Topic(channel_id, msgtype, profiles, type_hash)
+        self._topics[topic] = _Topic(channel_id, msgtype, profiles, schema.type_hash, jazzy)
 
     @staticmethod
     def check_recordable(topic: str, msgtype: str) -> None:
         """Raise :class:`BagError` unless a bag can describe ``msgtype`` (see :meth:`definition`)."""
-        _definition('', topic, msgtype)
+        jazzy_schema('', topic, msgtype)
 
     def definition(self, topic: str, msgtype: str) -> tuple[str, str]:
         """``(ros2msg text with dependencies, RIHS01 hash)`` of ``msgtype``, as the topic's schema records it.
@@ -196,7 +231,8 @@ class BagWriter:
             (unknown, or one rosbags cannot generate: it raises ``AssertionError`` for some
             service event types).
         """
-        return _definition(f'{self.path}: ', topic, msgtype)
+        schema = jazzy_schema(f'{self.path}: ', topic, msgtype)
+        return schema.data.decode(), schema.type_hash
 
     def write(
         self,
@@ -221,11 +257,16 @@ class BagWriter:
     def serialize(self, topic: str, msg: Any, msgtype: str | None = None) -> tuple[str, bytes]:
         """``(msgtype, CDR bytes)`` of a typestore dataclass, as :meth:`write` would write it.
 
-        :raises BagError: naming the bag and topic, when ``msg`` does not serialize as ``msgtype``.
+        :raises BagError: naming the bag and topic, when ``msg`` does not serialize as ``msgtype``,
+            or the topic was declared with a source bag's schema that is not the typestore's.
         """
         msgtype = msgtype or getattr(msg, '__msgtype__', None)
         if not msgtype:
             raise ValueError(f'{topic}: cannot tell the type of {type(msg).__name__}; pass msgtype')
+        declared = self._topics.get(topic)
+        if declared is not None and not declared.jazzy:
+            raise BagError(f"{self.path}: {topic}: declared with its source bag's definition of {msgtype}, "
+                           'which is not the typestore\'s: only raw copies (write_raw) can be written to it')
         try:
             data = typestore().serialize_cdr(msg, msgtype)
         except (
@@ -339,10 +380,15 @@ class BagWriter:
 
         Writes do this by themselves (by size and by log-time span); a recorder that may sit idle
         calls it from a timer so that an idle period cannot hold data unwritten.
+
+        :raises BagError: the disk failed (now or before): naming the file and the byte where the
+            failed chunk starts; the file is closed there, keeping :attr:`saved_message_count` messages.
         """
         self._check_not_editing()
+        if self._failure is not None:
+            raise self._failure
         if self._mcap is not None and not self._finished:
-            self._mcap.flush()
+            self._close_chunk()
         self._chunk_bytes = 0
         self._chunk_min = None
         self._chunk_max = 0
@@ -356,8 +402,45 @@ class BagWriter:
 
     @property
     def message_count(self) -> int:
-        """Messages written so far."""
+        """Messages written so far (after a disk failure, more than the file holds: see :attr:`saved_message_count`)."""
         return sum(t.count for t in self._topics.values())
+
+    @property
+    def saved_message_count(self) -> int:
+        """Messages in the chunks the OS has taken: what the file holds, also after a disk failure."""
+        return self._saved
+
+    def _close_chunk(self) -> None:
+        """Close the open chunk, or fail the bag (see :meth:`_fail`) when the disk refuses it."""
+        assert self._mcap is not None and self._stream is not None
+        pending = self._mcap.chunk_message_count
+        try:
+            self._mcap.flush()
+        except OSError as exc:
+            raise self._fail(f'a chunk of {pending} message(s)', exc) from None
+        self._saved += pending
+        self._good_end = self._stream.tell()
+
+    def _fail(self, what: str, exc: OSError) -> BagError:
+        """The disk refused ``what``: cut the file after its last good chunk and close it.
+
+        The file then reads as a crashed recording (every chunk before the failure, one truncation
+        warning); no ``metadata.yaml`` is written. Nothing more can be written to the bag.
+        """
+        assert self._stream is not None
+        self._failure = BagError(
+            f'{self.path}: byte {self._good_end}: cannot write {what}: {exc.strerror or exc}; the file '
+            f'keeps the {self._saved} message(s) before that byte (no metadata.yaml)'
+        )
+        self._finished = True
+        try:
+            self._stream.truncate(self._good_end)
+        except OSError as cut:  # the file still reads up to the failed chunk, which reads as truncated
+            _LOG.warning('%s: cannot cut off the failed chunk at byte %d: %s', self.path, self._good_end,
+                         cut.strerror)
+        finally:
+            self._stream.close()
+        return self._failure
 
     def metadata(self) -> BagMetadata:
         """The metadata.yaml content for what has been written so far."""
@@ -380,26 +463,28 @@ class BagWriter:
     def finish(self) -> None:
         """Close the last chunk, write the summary, close the file, write metadata.yaml.
 
-        Idempotent; also run on leaving the ``with`` block. When the disk fails here the error is
-        raised, the file is closed all the same and keeps its complete chunks (no metadata.yaml).
+        Idempotent; also run on leaving the ``with`` block. When the disk fails here, a
+        :class:`BagError` names the file and byte; the file is closed after its last complete
+        chunk, readable as a crashed recording (no metadata.yaml). After an earlier failure (already
+        raised by a write or flush) this only returns.
         """
         self._check_not_editing()
         if self._finished:
             return
         self.open()
         assert self._mcap is not None and self._stream is not None
-        self._finished = True  # also when the disk fails below: the file is closed either way
+        self._close_chunk()
+        self._finished = True
+        meta = self.metadata()
         try:
-            self._mcap.flush()
-            meta = self.metadata()
             self._mcap.add_metadata(
                 'rosbag2', {'serialized_metadata': dump_yaml(metadata_to_dict(meta)).rstrip('\n')}
             )
             self._mcap.finish()
-            self._stream.flush()
             os.fsync(self._stream.fileno())
-        finally:  # on a failure the file keeps what reached the disk: open_bag reads it as a crashed recording
-            self._stream.close()
+        except OSError as exc:
+            raise self._fail('the summary', exc) from None
+        self._stream.close()
         write_metadata(meta, self.folder)
 
     def _check_not_editing(self) -> None:
@@ -409,24 +494,4 @@ class BagWriter:
     def _check_open(self) -> None:
         self._check_not_editing()
         if self._finished:
-            raise BagError(f'{self.path}: the bag is finished; nothing more can be written to it')
-
-
-@functools.lru_cache(maxsize=256)
-def _definition(where: str, topic: str, msgtype: str) -> tuple[str, str]:
-    store = typestore()
-    try:
-        msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
-        return msgdef, store.hash_rihs01(msgtype)
-    except (TypesysError, KeyError, AssertionError, ValueError, TypeError) as exc:
-        raise BagError(
-            f'{where}topic {topic!r}: type {msgtype!r} is not in the typestore, or rosbags '
-            f'cannot describe it ({type(exc).__name__}: {exc})'
-        ) from None
-
-
-def checked_stamp(field: str, value: Any) -> int:
-    """An MCAP timestamp: an integer number of nanoseconds in [0, 2**64)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 0 <= int(value) < _UINT64:
-        raise ValueError(f'{field} must be an int of nanoseconds in [0, 2**64), got {value!r}')
-    return int(value)
+            raise self._failure or BagError(f'{self.path}: the bag is finished; nothing more can be written to it')

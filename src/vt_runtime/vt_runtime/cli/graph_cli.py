@@ -7,15 +7,21 @@ Examples::
     vt-graph run config/graph/sim_demo.yaml --duration 20 --param overlay.alpha:=0.5
 
 Exit codes: 0 ok; 1 the graph failed while running (a callback raised, a bag turned out
-corrupt half-way); 2 bad arguments or configuration (nothing ran). On the robot the same
+corrupt half-way); 2 bad arguments or configuration (nothing ran). SIGTERM and SIGHUP (a
+supervisor, ``timeout``, ``docker stop``, a closed terminal) stop a run as Ctrl-C does: the
+nodes are shut down and a ``--record`` bag is finished (summary and ``metadata.yaml``). On the robot the same
 file runs under ROS with ``ros2 launch vt_runtime graph.launch.py graph:=FILE``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import signal
 import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 from vt_msgs_py.errors import VtError
@@ -94,6 +100,26 @@ def summarize(result: RunResult) -> str:
     return '\n'.join(lines) + '\n'
 
 
+def _terminate_as_interrupt(signum: int, frame: object) -> None:
+    """SIGTERM/SIGHUP stop the run like Ctrl-C, so the recording is finished rather than cut off."""
+    raise KeyboardInterrupt(f'signal {signum}')
+
+
+@contextlib.contextmanager
+def _stop_signals_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM and SIGHUP raise KeyboardInterrupt (main thread only); restored after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    wanted = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, 'SIGHUP') else [])
+    previous = {sig: signal.signal(sig, _terminate_as_interrupt) for sig in wanted}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -102,9 +128,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.verb == 'check':
             _say(format_report(check_graph(args.graph, spawn=not args.no_spawn, params=args.param)))
             return 0
-        result = run_graph(RunConfig(graph=args.graph, bag=args.bag, record=args.record,
-                                     duration_s=args.duration, params=tuple(args.param),
-                                     realtime=args.realtime, progress=not args.no_progress))
+        with _stop_signals_interrupt():
+            result = run_graph(RunConfig(graph=args.graph, bag=args.bag, record=args.record,
+                                         duration_s=args.duration, params=tuple(args.param),
+                                         realtime=args.realtime, progress=not args.no_progress))
     except GraphRuntimeError as exc:
         sys.stderr.write(f'vt-graph: {exc}\n')
         return 1
