@@ -25,6 +25,8 @@
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <!-- Tests also read recordings back with mcap and mcap-ros2-support (from pip, through vt_msgs_py's
+       requirements; see requirements/robot.txt). -->
 
   <export>
     <build_type>ament_python</build_type>
