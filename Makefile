@@ -7,7 +7,8 @@ VENV126 := .venv-numpy126
 PACKAGES := vt_msgs_py vt_runtime vt_sensor_driver vt_overlay vt_policy_bridge vt_sim vt_dataset vt_pad_mold
 PACKAGES126 := vt_msgs_py vt_runtime vt_overlay
 # The message, kinematics and overlay tests, repeated on numpy 1.26 (the robot's numpy).
-TESTS126 := src/vt_msgs_py/test src/vt_overlay/test
+# the graph-wiring test needs every package's nodes, which only the numpy-2 venv installs
+TESTS126 := src/vt_msgs_py/test src/vt_overlay/test --ignore=src/vt_overlay/test/test_graph_topics.py
 PYTEST_ARGS ?=
 export MUJOCO_GL ?= egl
 

@@ -50,8 +50,8 @@ def graph_problems(path: Path) -> list[str]:
     graph = load_graph(path, check_nodes=False)
     installed = node_entry_points()
     missing = sorted({n.package for n in graph.nodes if n.package.replace('_', '-') not in installed})
-    if missing:
-        pytest.skip(f'{path.name}: node packages not installed in this environment: {", ".join(missing)}')
+    # the Makefile runs this file only in the venv that installs the whole workspace
+    assert not missing, f'{path.name}: node packages not installed in this environment: {", ".join(missing)}'
     report: CheckReport = check_graph(path, params=_stand_ins(path))
     assert report.topics is not None
     rigs = [load_rig(REPO / values['rig']) for values in report.parameters.values() if values.get('rig')]
