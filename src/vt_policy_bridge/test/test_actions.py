@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from vt_policy_bridge.actions import ActionDecoder, GripperHysteresis, Pose
+from vt_policy_bridge.bridge_params import Params
 from vt_policy_bridge.kinematics import DEFAULT_ARM_JOINTS
+from vt_policy_bridge.node_setup import delta_reference
 from vt_policy_bridge.rotations import rotvec_to_matrix
 from vt_policy_bridge.schemas import load_schema
 
@@ -48,10 +50,35 @@ def test_droid_joint_velocities_follow_the_ik_solver_convention():
     assert command.joints['joint2'] == pytest.approx(0.1 - 0.25 * 0.2)
     assert command.joints['joint7'] == pytest.approx(0.1 + 0.2)
     assert command.gripper_closed  # 0.8 > 0.55
-    # |v| above 1 is scaled down as a whole, keeping the direction
+    # |v| above 1 is clipped per joint, as openpi's examples/droid/main.py (np.clip(action, -1, 1))
     big = decoder.decode(np.array([4.0, 2.0, 0, 0, 0, 0, 0, 0.5]), None, q)
-    assert big.joints['joint1'] == pytest.approx(0.1 + 0.2) and big.joints['joint2'] == pytest.approx(0.1 + 0.1)
+    assert big.joints['joint1'] == pytest.approx(0.1 + 0.2) and big.joints['joint2'] == pytest.approx(0.1 + 0.2)
     assert big.gripper_closed  # 0.5 is inside the 0.45..0.55 band
+
+
+def test_droid_joint_velocities_are_clipped_per_joint_as_openpis_droid_example():
+    """The reviewer's case: v = [1.5, 0.5, 0, 0, 0, 0, -0.8]. Rescaling by max|v| gave
+    [0.2, 0.0667, ..., -0.1067]; openpi's example clips, then DROID's solver multiplies by 0.2."""
+    decoder = ActionDecoder(load_schema('droid').action, 1.0, DEFAULT_ARM_JOINTS)
+    q = dict.fromkeys(DEFAULT_ARM_JOINTS, 0.0)
+    v = np.array([1.5, 0.5, 0, 0, 0, 0, -0.8])
+    command = decoder.decode(np.append(v, 0.0), None, q)
+    delta = np.array([command.joints[n] for n in DEFAULT_ARM_JOINTS])
+    np.testing.assert_allclose(delta, [0.2, 0.1, 0, 0, 0, 0, -0.16], atol=1e-12)
+    np.testing.assert_allclose(delta, np.clip(v, -1, 1) * 0.2, atol=1e-12)  # examples/droid/main.py + solver
+    # the action scale multiplies after the clip; NaN stays NaN (refused by the safety layer)
+    half = ActionDecoder(load_schema('droid').action, 0.5, DEFAULT_ARM_JOINTS).decode(np.append(v, 0.0), None, q)
+    assert half.joints['joint1'] == pytest.approx(0.1)
+    assert np.isnan(decoder.decode(np.array([np.nan, 0, 0, 0, 0, 0, 0, 0]), None, q).joints['joint1'])
+
+
+@pytest.mark.parametrize('value, kind, expected', [
+    ('auto', 'joint_velocity', 'measured'), ('auto', 'ee_delta', 'commanded'),
+    ('commanded', 'joint_velocity', 'commanded'), ('measured', 'ee_delta', 'measured')])
+def test_delta_reference_auto_is_measured_for_droid_joint_velocities(value, kind, expected):
+    """DROID adds each delta to the measured joints (joint_delta + get_joint_positions())."""
+    assert delta_reference(value, kind) == expected
+    assert Params().delta_reference == 'auto'
 
 
 def test_non_finite_steps_decode_to_non_finite_targets_for_the_safety_layer():

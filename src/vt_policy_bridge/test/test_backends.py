@@ -159,3 +159,28 @@ def test_xarm_ros2_missing_service_is_counted_and_named(kinematics):
         assert '/xarm/set_servo_cartesian_aa' in backend.last_error
         with pytest.raises(BackendError, match='no /xarm/joint_states'):
             backend.read_state()
+
+
+def test_xarm_ros2_connect_fails_naming_the_missing_setup_services_and_sends_none(kinematics):
+    """Without motion_enable and set_mode the arm never enters servo mode: connect must not succeed
+    (the bridge puts the error into its status); once the driver serves them, a retry connects."""
+    from vt_policy_bridge.backends.xarm_ros2 import register_xarm_services
+
+    register_xarm_services()
+    with Executor(realtime=False) as ex:
+        driver = FakeXArmDriver(ex, ('set_servo_cartesian_aa', 'set_gripper_position', 'set_state'))
+        ctx = ex.create_context('bridge_node')
+        backend = XArmRos2Backend(BackendOptions(clock_ns=ctx.now_ns, arm_joints=DEFAULT_ARM_JOINTS, ctx=ctx))
+        with pytest.raises(BackendError, match='/xarm/motion_enable, /xarm/set_mode are not available') as error:
+            backend.connect()
+        assert '/xarm/set_state' not in str(error.value)
+        ex.spin_for(0.05)
+        assert not backend.connected and driver.requests == []  # not even set_state(0) alone
+        assert backend.health().failures == 2 and backend.health().last_error == str(error.value)
+        with pytest.raises(BackendError, match='not connected'):
+            backend.send_pose_target(Pose(np.array([0.4, 0.0, 0.3]), DOWN))
+        late = FakeXArmDriver(ex, ('set_mode', 'motion_enable'))  # the driver's other services come up
+        backend.connect()
+        ex.spin_for(0.05)
+        assert backend.connected
+        assert [n for n, _ in late.requests] == ['motion_enable', 'set_mode'] and len(driver.named('set_state')) == 1

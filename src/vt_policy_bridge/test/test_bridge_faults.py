@@ -189,6 +189,19 @@ def test_xarm_ros2_disabled_servo_service_reaches_status_and_diagnostics(make_gr
     assert level == 2 and 'set_servo_cartesian_aa' in values['backend_error'] and int(values['backend_failures']) > 10
 
 
+def test_xarm_ros2_without_set_mode_does_not_connect_and_the_status_names_it(make_graph):
+    g = make_graph(**ROS2)
+    driver = XArmDriver(g, 100.0, ('set_servo_cartesian_aa', 'set_gripper_position', 'set_state', 'motion_enable'))
+    g.ex.spin_for(0.3)
+    refused = g.start(task='lift')
+    assert not refused.success and 'backend xarm_ros2 not connected' in refused.message
+    assert '/xarm/set_mode is not available' in refused.message
+    g.node.publish_status()
+    g.ex.spin_for(0.05)
+    assert '/xarm/set_mode is not available' in g.status[-1].backend_error
+    assert driver.requests == {}  # neither motion_enable nor set_state(0) went out alone
+
+
 def test_xarm_ros2_estop_without_set_state_answers_false_but_latches(make_graph):
     g = make_graph(**ROS2)  # no driver: /xarm/set_state does not exist
     answer = g.trigger('/vt/policy/estop')

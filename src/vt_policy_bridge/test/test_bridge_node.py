@@ -397,6 +397,7 @@ def test_droid_preset_sends_its_keys_and_executes_8_of_15_joint_steps(make_graph
                                  f'observation/wrist_image_left={CAMERAS[1]}'])
     assert g.start(task='lift').success
     episode = g.node.episode
+    assert episode.config.delta_reference == 'measured'  # the default 'auto', as DROID (measured joints + delta)
     assert g.ex.spin_until(lambda: episode.state.ended, 10.0) and episode.steps_executed == 40
     assert seen[0] == {'observation/exterior_image_1_left': ((224, 224, 3), 'uint8'),
                        'observation/wrist_image_left': ((224, 224, 3), 'uint8'),

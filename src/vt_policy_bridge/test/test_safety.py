@@ -10,7 +10,7 @@ from vt_policy_bridge.backends.base import BackendOptions
 from vt_policy_bridge.backends.dry_run import HOME_JOINTS, DryRunBackend
 from vt_policy_bridge.errors import BackendError
 from vt_policy_bridge.kinematics import DEFAULT_ARM_JOINTS
-from vt_policy_bridge.rotations import rotation_angle, rotvec_to_matrix
+from vt_policy_bridge.rotations import matrix_to_rotvec, rotation_angle, rotvec_to_matrix
 from vt_policy_bridge.safety import SafetyLayer, SafetyLimits
 
 DOWN = rotvec_to_matrix([np.pi, 0, 0])
@@ -116,6 +116,62 @@ def test_the_joint_limit_rule_judges_the_converged_ik_not_one_linearized_step(ri
     safety.anchor(Pose.from_matrix(start), q)
     assert safety.send(Command(Pose.from_matrix(target), None, False, np.zeros(7)), q, 1) is None
     assert safety.counts['joint_limit'] == 1 and 'would move to -0.149 rad' in events[-1].detail
+
+
+#: the reviewer's wrist-singularity case (repro_singular.py): joint6 ~ 0, joints 5 and 7 aligned
+NEAR_SINGULAR = {'joint1': 0.0, 'joint2': 0.2, 'joint3': 0.0, 'joint4': 1.2, 'joint5': 0.0, 'joint6': 0.02,
+                 'joint7': 0.0}
+
+
+def rotated(start, rotvec):
+    return Pose(start.position.copy(), rotvec_to_matrix(rotvec) @ start.rotation)
+
+
+@pytest.mark.parametrize('max_step_joint_rad, limit', [(0.25, 0.25), (3.0, 3.14 * 0.1)])
+def test_a_pose_step_needing_too_fast_joint_moves_near_the_wrist_singularity_is_scaled_back(
+        rig, kinematics, max_step_joint_rad, limit):
+    """A 0.15 rad rotation (within max_step_rotation_rad) needs 0.546 rad of joint7 in one 0.1 s
+    period near joint6 = 0: scaled along the geodesic until the predicted move is within
+    max_step_joint_rad, or the URDF velocity (3.14 rad/s) x period when that is the smaller."""
+    safety, backend, events = rig
+    safety.limits = SafetyLimits(max_step_joint_rad=max_step_joint_rad)
+    start = Pose.from_matrix(kinematics.pose(NEAR_SINGULAR))
+    safety.anchor(start, NEAR_SINGULAR, new_episode=True)
+    target = rotated(start, [0, 0, -0.15])
+    assert np.max(np.abs(kinematics.predict_joint_step(NEAR_SINGULAR, target.matrix()))) == pytest.approx(0.546, abs=1e-3)
+    sent = safety.send(Command(target, None, False, np.zeros(7)), NEAR_SINGULAR, 1)
+    assert sent is not None and sent.clamped == ('joint_step',) and safety.counts == {'joint_step': 1}
+    assert events[-1].detail.startswith(f'joint7 step 0.546 rad (5.46 rad/s) above its {limit:.3f} rad limit')
+    assert kinds(backend)[-1] == 'pose'
+    moved = np.abs(kinematics.predict_joint_step(NEAR_SINGULAR, sent.pose.matrix()))
+    assert limit * 0.9 < np.max(moved) <= limit  # scaled down to the limit, not far below it
+    # the same rotation axis, a part of the angle, the position kept
+    kept = sent.pose.rotation @ start.rotation.T
+    np.testing.assert_allclose(matrix_to_rotvec(kept) / rotation_angle(kept), [0, 0, -1], atol=1e-9)
+    assert 0.03 < rotation_angle(kept) < 0.1
+    np.testing.assert_allclose(sent.pose.position, start.position, atol=1e-12)
+
+
+def test_a_too_fast_pose_step_without_a_last_target_is_refused(rig, kinematics):
+    safety, backend, events = rig
+    start = Pose.from_matrix(kinematics.pose(NEAR_SINGULAR))
+    safety.anchor(None, NEAR_SINGULAR)
+    assert safety.send(Command(rotated(start, [0, 0, -0.15]), None, False, np.zeros(7)), NEAR_SINGULAR, 1) is None
+    assert safety.counts == {'joint_step': 1} and events[-1].detail.endswith(': refused')
+    assert kinds(backend)[-1] == 'hold'
+
+
+@pytest.mark.parametrize('step', [[0.029, 0, 0], [0, 0.029, 0], [0, 0, -0.029]])
+def test_a_normal_full_size_pose_step_passes_the_joint_step_rule_unchanged(rig, kinematics, step):
+    """30 mm and 0.15 rad at the home pose: a predicted joint move of ~0.15 rad, within 0.25 rad."""
+    safety, _, events = rig
+    home = Pose.from_matrix(kinematics.pose(HOME_JOINTS))
+    safety.anchor(home, HOME_JOINTS, new_episode=True)
+    target = Pose(home.position + step, rotvec_to_matrix([0, 0, 0.15]) @ home.rotation)
+    sent = safety.send(Command(target, None, False, np.zeros(7)), HOME_JOINTS, 1)
+    assert sent.clamped == () and events == []
+    np.testing.assert_array_equal(sent.pose.position, target.position)
+    np.testing.assert_array_equal(sent.pose.rotation, target.rotation)
 
 
 def test_joint_targets_are_clamped_to_limits_and_step(rig):

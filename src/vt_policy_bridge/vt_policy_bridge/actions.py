@@ -3,8 +3,12 @@
 ``ee_delta`` (the paper's): ``xyz_next = xyz + s * dxyz`` and ``R_next = dR(s * drotvec) @ R``
 (world-frame left multiplication), ``s`` the task's action scale, from a reference pose that
 the episode keeps (the last commanded target, re-anchored to the measured pose after a hold).
-``joint_velocity`` (DROID's): ``q_next = q + s * v / max(1, max|v|) * max_joint_delta``, as
-DROID's ``RobotIKSolver.joint_velocity_to_delta``.
+``joint_velocity`` (DROID's): ``q_next = q + s * clip(v, -1, 1) * max_joint_delta``, each joint
+clipped on its own as openpi's ``examples/droid/main.py`` does (``np.clip(action, -1, 1)``) before
+DROID's ``RobotIKSolver.joint_velocity_to_delta``, whose rescaling by ``max|v|`` then never
+fires. Rescaling all joints by the largest ``|v|`` instead would shrink the joints within range
+and so turn the move, unlike the robots the checkpoint was evaluated on. ``q`` is the measured
+joints by default (DROID adds the delta to ``get_joint_positions()``), see ``delta_reference``.
 
 The gripper channel is thresholded with hysteresis: it closes above ``close_above``, opens
 below ``open_below`` and otherwise keeps its state, so a value dithering around zero does not
@@ -115,10 +119,8 @@ class ActionDecoder:
             return Command(Pose(position, rotation), None, closed, step)
         if reference_joints is None:
             raise ValueError('joint_velocity actions need reference joints')
-        motion = np.delete(step, self.spec.gripper.index)[:len(self.arm_joints)]
-        peak = float(np.max(np.abs(motion))) if motion.size else 0.0
-        if peak > 1.0:  # also true for inf; NaN stays NaN and is refused downstream
-            motion = motion / peak
+        # per joint, as openpi's DROID example; NaN stays NaN, and a NaN/Inf in ``raw`` is refused downstream
+        motion = np.clip(np.delete(step, self.spec.gripper.index)[:len(self.arm_joints)], -1.0, 1.0)
         delta = s * motion * self.spec.max_joint_delta_rad
         joints = {n: float(reference_joints[n]) + float(d) for n, d in zip(self.arm_joints, delta, strict=True)}
         return Command(None, joints, closed, step)

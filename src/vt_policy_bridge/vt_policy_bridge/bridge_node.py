@@ -274,9 +274,9 @@ class BridgeNode:
         condition = request.condition or self.p.condition
         episode_id = self.trials.unique_id(f'{stamp:%Y%m%d_%H%M%S}_{task.name}'
                                            + (f'_{condition}_t{request.trial}' if condition else ''))
-        config = EpisodeConfig(episode_id, prompt, task, condition, int(request.trial), self.p.delta_reference,
-                               self.p.max_hold_s)
         p = self.p
+        config = EpisodeConfig(episode_id, prompt, task, condition, int(request.trial),
+                               node_setup.delta_reference(p.delta_reference, self.schema.action.kind), p.max_hold_s)
         executor = ChunkExecutor(p.execution_mode, self.period_s, self.schema.action.steps_per_chunk,
                                  p.async_margin_steps, p.initial_latency_s, max_in_flight=self.worker.size)
         decoder = ActionDecoder(self.schema.action, task.action_scale, p.arm_joints)

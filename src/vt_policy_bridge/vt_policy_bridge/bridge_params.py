@@ -42,9 +42,10 @@ class Params:
                                       read_only=True, range=(0.0, 10.0))
     initial_latency_s: float = param(0.5, 'async: latency assumed before the first chunk is timed, s',
                                      read_only=True, range=(0.0, 10.0))
-    delta_reference: str = param('commanded', 'delta actions apply to the last commanded pose (re-anchored to '
-                                 'the measured pose after a hold) or always to the measured pose',
-                                 choices=('commanded', 'measured'))
+    delta_reference: str = param('auto', 'delta actions apply to the last commanded target (re-anchored to '
+                                 'the measured robot after a hold) or always to the measured robot; auto: '
+                                 'commanded for ee_delta schemas, measured for joint_velocity ones (as DROID)',
+                                 choices=('auto', 'commanded', 'measured'))
     max_hold_s: float = param(10.0, 'end the episode after holding this long without a break, s (0: never)',
                               range=(0.0, 600.0))
     # tasks and evaluation
@@ -92,5 +93,6 @@ class Params:
     workspace_max: list[float] = param([0.75, 0.45, 0.65], 'upper corner of the TCP box, m (x, y, z)')
     max_step_translation_m: float = param(0.03, 'largest TCP move per step, m', range=(0.0001, 0.5))
     max_step_rotation_rad: float = param(0.15, 'largest TCP rotation per step, rad', range=(0.001, 3.2))
-    max_step_joint_rad: float = param(0.25, 'largest joint move per step (joint actions), rad', range=(0.001, 3.2))
+    max_step_joint_rad: float = param(0.25, 'largest joint move per step (joint actions, and the predicted IK move '
+                                      'of a pose step; URDF velocity x period if smaller), rad', range=(0.001, 3.2))
     joint_margin_rad: float = param(0.05, 'keep joints this far inside their URDF limits, rad', range=(0.0, 1.0))

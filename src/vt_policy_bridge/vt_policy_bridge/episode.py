@@ -15,7 +15,9 @@ calls :meth:`Episode.tick` from its control timer, the benchmark from its own lo
    ``running`` while nothing reaches the arm).
 
 The reference of delta actions is the last commanded target, re-anchored to the measured pose
-after every hold (``delta_reference: commanded``), or always the measured pose (``measured``).
+after every hold (``delta_reference: commanded``), or always the measured pose and joints
+(``measured``); the node resolves its default ``auto`` per action kind
+(:func:`vt_policy_bridge.node_setup.delta_reference`).
 """
 
 from __future__ import annotations

@@ -59,6 +59,28 @@ def urdf_joint_limits(urdf_text: str, joints: Sequence[str], source: str) -> dic
     return limits
 
 
+def urdf_velocity_limits(urdf_text: str, joints: Sequence[str], source: str) -> dict[str, float]:
+    """``<limit velocity>`` of each joint, rad/s (absent, zero or unparsable: unbounded).
+
+    The safety layer bounds the joint move a pose step needs by ``velocity x control period``.
+    """
+    try:
+        root = ET.fromstring(urdf_text)
+    except ET.ParseError as exc:
+        raise ConfigError(source, '', f'not valid URDF XML: {exc}') from None
+    found = {j.get('name', ''): j for j in root.findall('joint')}
+    velocities: dict[str, float] = {}
+    for name in joints:
+        tag = found[name].find('limit') if name in found else None
+        try:
+            value = float(tag.get('velocity', 'inf')) if tag is not None else math.inf
+        except ValueError:
+            raise ConfigError(source, f'joint {name} limit velocity',
+                              f'{tag.get("velocity")!r} is not a number') from None
+        velocities[name] = value if value > 0 else math.inf
+    return velocities
+
+
 class EeKinematics:
     """FK (and dry-run IK) of one end-effector frame.
 
@@ -79,6 +101,8 @@ class EeKinematics:
         self.base_frame, self.ee_frame = base_frame, ee_frame
         self.arm_joints = tuple(arm_joints)
         self.limits = urdf_joint_limits(urdf_text, self.arm_joints, source)
+        #: URDF velocity limits of the arm joints, rad/s (inf where the URDF gives none)
+        self.velocity_limits = urdf_velocity_limits(urdf_text, self.arm_joints, source)
         #: actuated joints besides the arm (the gripper's drive joint), defaulted to 0 for FK
         self.other_joints = tuple(n for n in self.robot.actuated if n not in self.arm_joints)
 

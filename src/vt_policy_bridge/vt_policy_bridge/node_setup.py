@@ -48,6 +48,15 @@ def check_backend_takes(schema: ObservationSchema, backend: str) -> None:
                       'ee_delta schema')
 
 
+def delta_reference(value: str, action_kind: str) -> str:
+    """The ``delta_reference`` an episode uses: ``auto`` is ``measured`` for ``joint_velocity`` actions
+    (DROID adds each joint delta to the measured joints, ``joint_delta + get_joint_positions()``)
+    and ``commanded`` for ``ee_delta`` ones (the paper's deltas chain from the last target)."""
+    if value != 'auto':
+        return value
+    return 'measured' if action_kind == 'joint_velocity' else 'commanded'
+
+
 def build_kinematics(urdf_text: str, source: str, p: Any) -> EeKinematics:
     return EeKinematics(urdf_text, source, base_frame=p.base_frame, ee_frame=p.ee_frame, arm_joints=p.arm_joints)
 

@@ -10,7 +10,10 @@ estop               any command while the e-stop is latched                     
 step_translation    target farther than ``max_step_translation_m`` from the last     clamped
 step_rotation       rotation step above ``max_step_rotation_rad``                    clamped
 workspace           target position outside the base-frame box                       clamped
-joint_step          a joint target step above ``max_step_joint_rad``                 clamped
+joint_step          a joint target step above ``max_step_joint_rad``; or a pose      clamped /
+                    step whose predicted joint move exceeds ``max_step_joint_rad``   refused
+                    or the URDF velocity x control period (near a singularity): the
+                    pose step is scaled towards the last target until it does not
 joint_limit         joint target outside [lower + margin, upper - margin], or a      clamped /
                     pose step whose IK (iterated from the measured joints) drives    refused
                     a joint further past that band
@@ -26,6 +29,12 @@ actually sent after clamping (``None`` when nothing was). A failing robot comman
 :meth:`SafetyLayer.send`: it is counted, the arm holds, and :attr:`SafetyLayer.consecutive_failures`
 lets the episode end after a few in a row (the gripper goes first, so a failing gripper leaves the
 arm where it was instead of moving it without its grasp).
+
+The joint move of a pose target is predicted once per step (converged damped least squares from
+the measured joints, :meth:`EeKinematics.predict_joint_step`) and judged twice: against the
+per-step joint bound (near the wrist singularity a 0.15 rad rotation needs 0.55 rad of joint
+move, 5.5 rad/s at 10 Hz) and against the limit band. Only a step that has to be scaled is
+predicted again (a few times: the move grows faster than linearly near a singularity).
 """
 
 from __future__ import annotations
@@ -33,6 +42,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import logging
+import math
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
@@ -58,7 +68,8 @@ class SafetyLimits:
     :param workspace_max: upper corner, metres, base frame.
     :param max_step_translation_m: the largest TCP move per step, metres.
     :param max_step_rotation_rad: the largest TCP rotation per step, radians.
-    :param max_step_joint_rad: the largest joint move per step (joint targets), radians.
+    :param max_step_joint_rad: the largest joint move per step (joint targets, and the predicted joint
+        move of a pose target), radians.
     :param joint_margin_rad: keep joints this far inside their URDF limits, radians.
     """
 
@@ -110,16 +121,22 @@ class SafetyLayer:
     :param kinematics: predicts the joint move of a pose target (joint-limit rule; IK iterated from
         the measured joints to convergence); optional.
     :param on_intervention: called with every :class:`Intervention` (publishing, recording).
+    :param period_s: the control period, seconds (default: the backend's ``options.period_s``); the
+        URDF velocity limits x this bound the joint move of one pose step.
     """
 
     def __init__(self, backend: RobotBackend, limits: SafetyLimits, joint_limits: Mapping[str, JointLimit],
                  kinematics: EeKinematics | None = None,
-                 on_intervention: Callable[[Intervention], None] | None = None) -> None:
+                 on_intervention: Callable[[Intervention], None] | None = None,
+                 period_s: float | None = None) -> None:
         self.backend = backend
         self.limits = limits
         self.joint_limits = dict(joint_limits)
         self.kinematics = kinematics
         self.on_intervention = on_intervention
+        self.period_s = float(period_s if period_s is not None else backend.options.period_s)
+        #: URDF velocity limits of the arm joints, rad/s (from the kinematics; none: unbounded)
+        self.velocity_limits: dict[str, float] = dict(getattr(kinematics, 'velocity_limits', {}))
         self.counts: collections.Counter[str] = collections.Counter()
         self.estopped = False
         self._last_pose: Pose | None = None
@@ -205,10 +222,12 @@ class SafetyLayer:
         pose: Pose | None = None
         joints: dict[str, float] | None = None
         if command.pose is not None:
-            pose = self._clamp_pose(command.pose, clamped, stamp_ns)
-            if self._drives_past_joint_limit(measured_joints, pose, stamp_ns):
+            checked = self._check_joint_move(measured_joints, self._clamp_pose(command.pose, clamped, stamp_ns),
+                                             clamped, stamp_ns)
+            if checked is None:
                 self.backend.hold()
                 return None
+            pose = checked
         else:
             joints = self._clamp_joints(command.joints or {}, clamped, stamp_ns)
         gripper = None
@@ -264,16 +283,77 @@ class SafetyLayer:
                             f'{np.round(inside, 4).tolist()} m', stamp_ns)
         return Pose(inside, rotation)
 
-    def _drives_past_joint_limit(self, measured: Mapping[str, float], target: Pose, stamp_ns: int) -> bool:
+    def _predict(self, measured: Mapping[str, float], target: Pose) -> dict[str, float] | None:
+        """The arm-joint move that reaches ``target`` from ``measured`` (``None``: no kinematics or joints)."""
+        if self.kinematics is None or not all(n in measured for n in self.kinematics.arm_joints):
+            return None
+        step = self.kinematics.predict_joint_step(measured, target.matrix())
+        return {n: float(d) for n, d in zip(self.kinematics.arm_joints, step, strict=True)}
+
+    def _joint_step_limit(self, name: str) -> float:
+        """The largest joint move per step: ``max_step_joint_rad`` or URDF velocity x period, radians."""
+        return min(self.limits.max_step_joint_rad, self.velocity_limits.get(name, math.inf) * self.period_s)
+
+    def _step_ratio(self, deltas: Mapping[str, float]) -> tuple[float, str]:
+        """(smallest limit / |step| over the joints, that joint); a ratio >= 1 is within every limit."""
+        ratio, worst = math.inf, ''
+        for name, dq in deltas.items():
+            if dq != 0.0 and self._joint_step_limit(name) / abs(dq) < ratio:
+                ratio, worst = self._joint_step_limit(name) / abs(dq), name
+        return ratio, worst
+
+    def _check_joint_move(self, measured: Mapping[str, float], target: Pose, clamped: list[str],
+                          stamp_ns: int) -> Pose | None:
+        """Judge the predicted joint move of ``target``: scaled to the joint step limits, refused past the
+        limit band (``None``: refused and counted)."""
+        deltas = self._predict(measured, target)
+        if deltas is not None:
+            ratio, worst = self._step_ratio(deltas)
+            if ratio < 1.0:
+                scaled = self._scale_to_joint_steps(measured, target, deltas, ratio, worst, stamp_ns)
+                if scaled is None:
+                    return None
+                target, deltas = scaled
+                clamped.append('joint_step')
+        if self._drives_past_joint_limit(measured, deltas, stamp_ns):
+            return None
+        return target
+
+    def _scale_to_joint_steps(self, measured: Mapping[str, float], target: Pose, deltas: Mapping[str, float],
+                              ratio: float, worst: str, stamp_ns: int) -> tuple[Pose, dict[str, float]] | None:
+        """Move ``target`` back towards the last target until its predicted joint move is within limits.
+
+        The fraction of the step kept is the limit ratio with 2 % to spare, re-predicted (the move
+        grows faster than linearly near a singularity), at most three times; refused without a last
+        target, or when even that is not enough (the measured joints lag the last target).
+        """
+        dq, limit = deltas[worst], self._joint_step_limit(worst)
+        detail = (f'{worst} step {dq:.3f} rad ({abs(dq) / self.period_s:.2f} rad/s) above its {limit:.3f} rad '
+                  f'limit (max_step_joint_rad {self.limits.max_step_joint_rad:.3f}, URDF velocity '
+                  f'{self.velocity_limits.get(worst, math.inf):.2f} rad/s x {self.period_s:.3f} s)')
+        last = self._last_pose
+        if last is not None:
+            low, high = np.asarray(self.limits.workspace_min), np.asarray(self.limits.workspace_max)
+            fraction = 1.0
+            for _ in range(3):
+                fraction *= 0.98 * ratio
+                candidate = Pose(np.clip(last.position + fraction * (target.position - last.position), low, high),
+                                 interpolate_rotation(last.rotation, target.rotation, fraction))
+                predicted = self._predict(measured, candidate) or {}  # never None: same joints as before
+                ratio, _ = self._step_ratio(predicted)
+                if ratio >= 1.0:
+                    self._intervene('joint_step', f'{detail}: pose step scaled to {fraction:.2f}', stamp_ns)
+                    return candidate, predicted
+        self._intervene('joint_step', f'{detail}: refused', stamp_ns)
+        return None
+
+    def _drives_past_joint_limit(self, measured: Mapping[str, float], deltas: Mapping[str, float] | None,
+                                 stamp_ns: int) -> bool:
         margin = self.limits.joint_margin_rad
         names = [n for n in self.joint_limits if n in measured]
         if not names:
             return False
-        if self.kinematics is not None and all(n in measured for n in self.kinematics.arm_joints):
-            step = self.kinematics.predict_joint_step(measured, target.matrix())
-            deltas = dict(zip(self.kinematics.arm_joints, step, strict=True))
-        else:
-            deltas = dict.fromkeys(names, 0.0)
+        deltas = deltas if deltas is not None else dict.fromkeys(names, 0.0)
         for name in names:
             low, high = self.joint_limits[name]
             q, dq = float(measured[name]), float(deltas.get(name, 0.0))

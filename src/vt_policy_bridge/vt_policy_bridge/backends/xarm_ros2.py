@@ -7,7 +7,9 @@ pose in millimetres and radians; the gripper to ``<ns>/set_gripper_position``
 setpoint, so, as with the SDK backend, targets are interpolated and the service is called at
 ``servo_rate_hz`` from a timer on the node's context; a call still pending when the next one is
 due is not stacked (counted as ``skipped``). ``connect()`` puts the arm in mode 1 / state 0 via
-``set_mode``/``set_state`` (and ``motion_enable``); ``stop()`` sends ``set_state(4)``.
+``set_mode``/``set_state`` (and ``motion_enable``), and fails (:class:`BackendError` naming them, so
+the status shows it) when any of these services is missing: the arm would otherwise stay out of
+servo mode while the bridge "connected"; ``stop()`` sends ``set_state(4)``.
 
 The driver publishes the joint states itself (``/xarm/joint_states``, arm and gripper in separate
 messages), so this backend reads them from a subscription and the bridge does not republish.
@@ -139,6 +141,19 @@ class XArmRos2Backend(RobotBackend):
                 self._joints[name] = (float(value), stamp)
 
     def _setup_calls(self) -> None:
+        """motion_enable, set_mode(1), set_state(0); none is sent unless all three services are there.
+
+        :raises BackendError: naming the services that are not available (the driver not running,
+            another namespace; xarm_ros2 enables all three by default).
+        """
+        clients = (self._enable_client, self._mode_client, self._state_client)
+        missing = [c.srv_name for c in clients if not c.service_is_ready()]
+        if missing:
+            self.failures += len(missing)
+            self.last_error = (f'xarm_ros2 backend: cannot put the arm in servo mode, {", ".join(missing)} '
+                               f'{"is" if len(missing) == 1 else "are"} not available (is the xarm_ros2 driver '
+                               'running in this namespace?)')
+            raise BackendError(self.last_error)
         self._call(self._enable_client, 'xarm_msgs/srv/SetInt16ById', id=8, data=1)
         self._call(self._mode_client, 'xarm_msgs/srv/SetInt16', data=1)
         self._call(self._state_client, 'xarm_msgs/srv/SetInt16', data=0)
@@ -150,8 +165,9 @@ class XArmRos2Backend(RobotBackend):
         from vt_runtime.context import SENSOR_DATA
 
         ctx = self.options.ctx
-        self._subscription = ctx.create_subscription('sensor_msgs/msg/JointState', self._joint_topic,
-                                                     self._on_joint_state, SENSOR_DATA)
+        if self._subscription is None:  # connect() is retried after a failure
+            self._subscription = ctx.create_subscription('sensor_msgs/msg/JointState', self._joint_topic,
+                                                         self._on_joint_state, SENSOR_DATA)
         self._setup_calls()
         self._timer = ctx.create_timer(1.0 / self.rate_hz, self._stream_once)
         self._connected = True
@@ -228,6 +244,7 @@ class XArmRos2Backend(RobotBackend):
         return BackendHealth(self.failures, self.last_error)
 
     def clear_stop(self) -> None:
+        """Re-enable (the setup calls); :raises BackendError: when their services are missing."""
         self._setup_calls()
         self._stopped = False
         self.interpolator = PoseInterpolator(self.options.period_s)

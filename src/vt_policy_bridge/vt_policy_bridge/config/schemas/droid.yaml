@@ -28,7 +28,7 @@ action:
   horizon: 15
   dim: 8
   steps_per_chunk: 8          # open_loop_horizon of openpi's DROID example (executed at most, both modes)
-  max_joint_delta_rad: 0.2    # DROID's RobotIKSolver: delta = v / max(1, max|v|) * 0.2 rad per step
+  max_joint_delta_rad: 0.2    # DROID: delta = clip(v, -1, 1) * 0.2 rad per step, per joint (openpi's example)
   fields:
     - {name: v1, unit: '1', meaning: normalized joint velocity}
     - {name: v2, unit: '1', meaning: normalized joint velocity}
