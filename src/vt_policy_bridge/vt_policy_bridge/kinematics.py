@@ -39,13 +39,18 @@ class IkResult(NamedTuple):
     rotation_error_rad: float
 
 
-def urdf_joint_limits(urdf_text: str, joints: Sequence[str], source: str) -> dict[str, JointLimit]:
-    """``<limit lower upper>`` of each joint (continuous joints: unbounded)."""
+def _urdf_joints(urdf_text: str, source: str) -> dict[str, ET.Element]:
+    """The URDF's ``<joint>`` elements by name."""
     try:
         root = ET.fromstring(urdf_text)
     except ET.ParseError as exc:
         raise ConfigError(source, '', f'not valid URDF XML: {exc}') from None
-    found = {j.get('name', ''): j for j in root.findall('joint')}
+    return {j.get('name', ''): j for j in root.findall('joint')}
+
+
+def urdf_joint_limits(urdf_text: str, joints: Sequence[str], source: str) -> dict[str, JointLimit]:
+    """``<limit lower upper>`` of each joint (continuous joints: unbounded)."""
+    found = _urdf_joints(urdf_text, source)
     limits: dict[str, JointLimit] = {}
     for name in joints:
         joint = found.get(name)
@@ -64,11 +69,7 @@ def urdf_velocity_limits(urdf_text: str, joints: Sequence[str], source: str) -> 
 
     The safety layer bounds the joint move a pose step needs by ``velocity x control period``.
     """
-    try:
-        root = ET.fromstring(urdf_text)
-    except ET.ParseError as exc:
-        raise ConfigError(source, '', f'not valid URDF XML: {exc}') from None
-    found = {j.get('name', ''): j for j in root.findall('joint')}
+    found = _urdf_joints(urdf_text, source)
     velocities: dict[str, float] = {}
     for name in joints:
         tag = found[name].find('limit') if name in found else None
