@@ -55,10 +55,11 @@ def test_probe_starts_and_stops_episodes_through_the_services(tmp_path: Path, mo
     for folder, (lo, hi) in zip(result.episodes, [(0.5, 1.2), (1.5, 2.5)], strict=True):
         info = bag_info(folder)
         assert info.custom_data['operator'] == 'carol' and info.custom_data['started_ns'] == str(t0 + int(lo * 1e9))
-        got = [(m.topic, m.log_time_ns) for m in open_bag(folder)]
-        want = [(m.topic, m.log_time_ns) for m in open_bag(SAMPLE)
+        # every copy keeps the source's log and publish times (the sample publishes before it logs)
+        got = [(m.topic, m.log_time_ns, m.publish_time_ns) for m in open_bag(folder)]
+        want = [(m.topic, m.log_time_ns, m.publish_time_ns) for m in open_bag(SAMPLE)
                 if m.topic != '/vt/taxels' and t0 + int(lo * 1e9) < m.log_time_ns <= t0 + int(hi * 1e9)]
-        assert sorted(got) == sorted(want)
+        assert sorted(got) == sorted(want) and any(p != t for _, t, p in got)
 
 
 def test_a_node_ending_the_run_closes_the_open_episode(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):

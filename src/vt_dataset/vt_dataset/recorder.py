@@ -97,6 +97,9 @@ class EpisodeRecorder:
         #: topic -> the source bag's schema of a played topic (its copied bytes follow that definition)
         self.schemas: dict[str, TopicSchema] = {}
         self._normalized: dict[str, bool] = {}
+        #: messages a player noted (its source bytes and publish time) and not yet delivered: a player
+        #: reads ahead, so an episode opening in between still records them as copies of the source
+        self._noted: dict[int, tuple[Any, bytes, int | None]] = {}
         self._executor: Any = None
         self._bag: _EpisodeBag | None = None
         self._lock = threading.RLock()
@@ -122,6 +125,7 @@ class EpisodeRecorder:
 
     def _classify(self, topic: str, msg_type: str, msg: Any, stamp_ns: int) -> None:
         """Executor tap (runs before every episode's): remember whether a TaxelArray topic is normalized."""
+        self._noted.pop(id(msg), None)  # delivered: the open episode (if any) has had it
         if msg_type == TAXELS:
             self._normalized[topic] = bool(getattr(msg, 'normalized', False))
 
@@ -135,12 +139,14 @@ class EpisodeRecorder:
         if schema is not None:
             self.schemas[topic] = schema
 
-    def note_raw(self, msg: Any, data: bytes) -> None:
+    def note_raw(self, msg: Any, data: bytes, publish_time_ns: int | None = None) -> None:
         with self._lock:
+            self._noted[id(msg)] = (msg, data, publish_time_ns)
             if self._bag is not None:
-                self._bag.note_raw(msg, data)
+                self._bag.note_raw(msg, data, publish_time_ns)
 
-    def write_raw(self, topic: str, msgtype: str, data: bytes, stamp_ns: int) -> None:
+    def write_raw(self, topic: str, msgtype: str, data: bytes, stamp_ns: int,
+                  publish_time_ns: int | None = None) -> None:
         """A replayed message nobody in the graph decodes: into the open episode, if it is a raw stream."""
         if msgtype == TAXELS and topic not in self._normalized:
             try:
@@ -150,7 +156,7 @@ class EpisodeRecorder:
                 return
         with self._lock:
             if self._bag is not None:
-                self._bag.write_raw(topic, msgtype, data, stamp_ns)
+                self._bag.write_raw(topic, msgtype, data, stamp_ns, publish_time_ns)
 
     # --- episodes --------------------------------------------------------------------------------
     def start(self, now_ns: int) -> tuple[bool, str]:
@@ -163,6 +169,8 @@ class EpisodeRecorder:
             folder = self.out_dir / f'episode_{next_episode_index(self.out_dir):04d}'
             custom = {**self.extra, 'task': self.task, 'operator': self.operator, 'started_ns': str(int(now_ns))}
             self._bag = _EpisodeBag(self, self._executor, folder, custom)
+            for msg, data, published in self._noted.values():  # read ahead by a player, not delivered yet
+                self._bag.note_raw(msg, data, published)
             _LOG.info('recording %s (task %r)', folder, self.task)
             return True, str(folder)
 

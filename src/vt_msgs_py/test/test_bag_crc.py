@@ -1,7 +1,10 @@
-"""Chunk CRCs: ISA-L's crc32 is zlib's, and the reader refuses records that do not match theirs."""
+"""Chunk CRCs: ISA-L's crc32 is zlib's, and the reader refuses records that do not match theirs
+(skipping the chunk, with a warning, when the chunk index leads past it: test_bag_damage.py)."""
 
 from __future__ import annotations
 
+import re
+import warnings
 import zlib
 from pathlib import Path
 
@@ -9,9 +12,8 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from vt_msgs_py.bag import BagWriter, open_bag
+from vt_msgs_py.bag import BagCorruptChunkWarning, BagWriter, ReadStats, open_bag
 from vt_msgs_py.bag.crc import crc32
-from vt_msgs_py.errors import BagError
 
 T0 = 1_700_000_000_000_000_000
 
@@ -38,6 +40,21 @@ def chunk_indexes(path: Path) -> list:
         return make_reader(f).get_summary().chunk_indexes
 
 
+def refused_chunk(original: Path, path: Path, k: int, pattern: str) -> None:
+    """Reading ``path`` (a damaged copy of ``original``) refuses its chunk ``k`` (one warning
+    matching ``pattern``, counted) and yields the messages of every other chunk, unchanged."""
+    stats = ReadStats()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        got = [(m.log_time_ns, bytes(m.data)) for m in open_bag(path, stats=stats)]
+    bad = chunk_indexes(original)[k]
+    want = [(m.log_time_ns, bytes(m.data)) for m in open_bag(original)
+            if not bad.message_start_time <= m.log_time_ns <= bad.message_end_time]
+    assert got == want and len(got) == 28
+    assert [w.category for w in caught] == [BagCorruptChunkWarning] and re.search(pattern, str(caught[0].message))
+    assert stats.skipped_chunks == 1 and stats.skipped == [(str(path), bad.chunk_start_offset)]
+
+
 def test_flipped_byte_in_uncompressed_records_fails_the_crc_after_the_chunks_before(tmp_path: Path) -> None:
     path = blob_bag(tmp_path / 'plain', 'none')
     data = bytearray(path.read_bytes())
@@ -46,11 +63,7 @@ def test_flipped_byte_in_uncompressed_records_fails_the_crc_after_the_chunks_bef
     data[middle] ^= 0x01
     broken = tmp_path / 'broken.mcap'
     broken.write_bytes(bytes(data))
-    got = []
-    with pytest.raises(BagError, match=rf'broken\.mcap: byte {bad.chunk_start_offset}: corrupt uncompressed chunk: CRC'):
-        for msg in open_bag(broken):
-            got.append(msg)
-    assert [m.log_time_ns for m in got] == [m.log_time_ns for m in open_bag(path)][: len(got)] and len(got) == 8
+    refused_chunk(path, broken, 2, rf'broken\.mcap: byte {bad.chunk_start_offset}: corrupt uncompressed chunk: CRC')
 
 
 def test_unknown_chunk_compression_is_refused_not_read_as_plain(tmp_path: Path) -> None:
@@ -60,8 +73,7 @@ def test_unknown_chunk_compression_is_refused_not_read_as_plain(tmp_path: Path) 
     at = data.index(b'zstd', first)
     odd = tmp_path / 'odd.mcap'
     odd.write_bytes(data[:at] + b'zstx' + data[at + 4 :])
-    with pytest.raises(BagError, match=rf"odd\.mcap: byte {first}: corrupt zstx chunk: unknown compression 'zstx'"):
-        list(open_bag(odd))
+    refused_chunk(path, odd, 0, rf"odd\.mcap: byte {first}: corrupt zstx chunk: unknown compression 'zstx'")
 
 
 @pytest.mark.parametrize('compression', ['zstd', 'lz4', 'none'])
@@ -90,8 +102,7 @@ def test_a_chunk_whose_size_field_lies_is_refused(tmp_path: Path, compression: s
     lying = tmp_path / 'lying.mcap'
     lying.write_bytes(data[:size_at] + (size - 8).to_bytes(8, 'little') + data[size_at + 8 :])
     name = {'none': 'uncompressed'}.get(compression, compression)
-    with pytest.raises(BagError, match=rf'lying\.mcap: byte {start}: corrupt {name} chunk: .*'):
-        list(open_bag(lying))
+    refused_chunk(path, lying, 1, rf'lying\.mcap: byte {start}: corrupt {name} chunk: .*')
 
 
 def test_a_chunk_without_a_crc_is_read_unchecked_as_the_format_says(tmp_path: Path) -> None:
@@ -113,5 +124,4 @@ def test_a_corrupt_lz4_chunk_names_the_file_and_offset(tmp_path: Path) -> None:
     middle = start + chunk_indexes(path)[2].chunk_length // 2
     broken = tmp_path / 'broken.mcap'
     broken.write_bytes(data[:middle] + bytes(64) + data[middle + 64 :])
-    with pytest.raises(BagError, match=rf'broken\.mcap: byte {start}: corrupt lz4 chunk'):
-        list(open_bag(broken))
+    refused_chunk(path, broken, 2, rf'broken\.mcap: byte {start}: corrupt lz4 chunk')

@@ -10,6 +10,7 @@ import tracemalloc
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -127,18 +128,32 @@ def test_bag_garbage_file_names_file_and_offset(tmp_path: Path) -> None:
         list(open_bag(io.BufferedReader(io.BytesIO(stream.read()))))
 
 
-def test_bag_corrupt_chunk_raises_after_yielding_what_precedes_it(small_bag: Path, tmp_path: Path) -> None:
+class _OneWay(io.RawIOBase):
+    """In-memory bytes read like a pipe (not seekable), without a feeding thread to leave blocked."""
+
+    def __init__(self, data: bytes) -> None:
+        self._data = io.BytesIO(data)
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer: Any) -> int:
+        return self._data.readinto(buffer)
+
+
+def test_bag_corrupt_chunk_without_an_index_raises_after_yielding_what_precedes_it(
+        small_bag: Path, tmp_path: Path) -> None:
+    """Through a pipe there is no chunk index to find the next chunk by: the damage is an error
+    (with the index, the chunk is skipped: test_bag_damage.py)."""
     data = bytearray(small_bag.read_bytes())
     with open(small_bag, 'rb') as f:
         chunks = make_reader(f).get_summary().chunk_indexes
     bad = chunks[2]
     middle = bad.chunk_start_offset + bad.chunk_length // 2
     data[middle : middle + 64] = bytes(64)  # zeroes inside the zstd frame
-    path = tmp_path / 'corrupt.mcap'
-    path.write_bytes(bytes(data))
     got = []
-    with pytest.raises(BagError, match=rf'corrupt\.mcap: byte {bad.chunk_start_offset}: corrupt zstd chunk'):
-        for msg in open_bag(path):
+    with pytest.raises(BagError, match=rf'byte {bad.chunk_start_offset}: corrupt zstd chunk'):
+        for msg in open_bag(io.BufferedReader(_OneWay(bytes(data)))):
             got.append(msg)
     assert len(got) > 0 and max(m.log_time_ns for m in got) <= chunks[1].message_end_time
 

@@ -174,3 +174,28 @@ def test_a_params_file_with_scientific_notation_loads(tmp_path: Path) -> None:
     path = tmp_path / 'gains.yaml'
     path.write_text('/**:\n  ros__parameters:\n    period_s: 5e-1\n    gains: [1e-3, 2.5e-2]\n    use_lut: y\n')
     assert load_params_file(path, '/mon') == {'period_s': 0.5, 'gains': [0.001, 0.025], 'use_lut': True}
+
+
+def test_a_value_of_the_wrong_type_names_its_params_file_line_node_and_parameter(tmp_path: Path) -> None:
+    """The type is known only when the node declares the parameter, after the file was read: the
+    error still says which file and line to fix (and which graph entry or --param otherwise)."""
+    from vt_runtime.cli.graph_check import check_graph
+    from vt_runtime.graph_start import prepare_graph
+
+    (tmp_path / 'mon.yaml').write_text('/**:\n  ros__parameters:\n    use_sim_time: false\n    period_s: fast\n')
+    graph = tmp_path / 'g.yaml'
+    graph.write_text('nodes:\n  - package: vt_runtime\n    executable: topic_monitor\n    name: mon\n'
+                     '    parameters:\n      - mon.yaml\n')
+    expected = f"{tmp_path / 'mon.yaml'}:4: node 'mon' parameters: period_s: expected float, got str 'fast'"
+    with pytest.raises(ConfigError) as err:
+        check_graph(graph)
+    assert str(err.value) == expected
+    with pytest.raises(ConfigError) as err:
+        prepare_graph(graph, duration_s=1.0).spawn()
+    assert str(err.value) == expected
+    with pytest.raises(ConfigError, match=r"^--param: node 'mon' parameters: period_s: 2 is an integer"):
+        check_graph(graph, params=['mon.period_s:=2'])
+    graph.write_text('nodes:\n  - package: vt_runtime\n    executable: topic_monitor\n    name: mon\n'
+                     '    parameters:\n      - mon.yaml\n      - {period_s: 1}\n')
+    with pytest.raises(ConfigError, match=r"g\.yaml: nodes\[0\]\.parameters\[1\]: node 'mon' parameters: period_s: "):
+        check_graph(graph)

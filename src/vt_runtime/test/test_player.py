@@ -136,3 +136,29 @@ def test_an_empty_bag_is_done_at_once(tmp_path: Path) -> None:
     ex = Executor()
     player = Player(ex, tmp_path / 'empty')
     assert player.play(timeout_s=1.0) and player.read == 0
+
+
+def test_a_corrupt_chunk_of_the_played_bag_is_skipped_and_counted(sample: Path, tmp_path: Path) -> None:
+    """One flipped byte in a copy of the sample costs that chunk's messages, not the rest of the replay."""
+    import shutil
+
+    from mcap.reader import make_reader
+
+    from vt_msgs_py.bag import BagCorruptChunkWarning
+
+    copy = tmp_path / 'damaged' / 'sample_0.mcap'
+    copy.parent.mkdir()
+    shutil.copy(sample / 'sample_0.mcap', copy)
+    with open(copy, 'rb') as f:
+        bad = min(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    data = bytearray(copy.read_bytes())
+    data[bad.chunk_start_offset + bad.chunk_length // 2] ^= 0xFF
+    copy.write_bytes(bytes(data))
+    ex = Executor()
+    recorder = Recorder(ex, tmp_path / 'rec')
+    player = Player(ex, copy, recorder=recorder)
+    with pytest.warns(BagCorruptChunkWarning, match=f'byte {bad.chunk_start_offset}: corrupt zstd chunk'):
+        assert player.play()
+    recorder.finish()
+    assert player.read_stats.skipped_chunks == 1 and 0 < player.injected < 780
+    assert recorder.message_count == player.injected == sum(1 for _ in open_bag(tmp_path / 'rec'))

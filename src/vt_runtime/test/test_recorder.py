@@ -99,7 +99,6 @@ def test_a_replayed_humble_bag_is_recorded_under_its_own_schemas(tmp_path: Path)
     recorder = Recorder(ex, tmp_path / 'rec')
     player = Player(ex, bag, recorder=recorder)
     assert player.play()
-    ex.spin_for(0.1)  # play() returns when the clock reaches the last stamp; its events run in this spin
     recorder.finish()
     assert got and player.decoded == len(got) and player.copied_raw > 0
     assert recorder.errors == recorder.dropped == 0
@@ -155,3 +154,40 @@ def test_on_the_wall_clock_a_full_queue_still_drops_and_counts(tmp_path: Path) -
     recorder.finish()
     assert (recorder.message_count, recorder.dropped) == (4, 6)
     ex.shutdown()
+
+
+def test_the_last_message_is_recorded_when_play_returns(tmp_path: Path) -> None:
+    """play() is done once the last message (a /rosout nobody reads, so a raw copy scheduled at its
+    stamp) has reached the recorder, not when the clock merely reaches that stamp: a recorder
+    finished right after play() holds it without extra spinning."""
+    bag = shared_data('mcap/rerun_rosbag2_humble_sensor_msgs')
+    source = list(open_bag(bag))
+    assert source[-1].topic == '/rosout'
+    ex = Executor()
+    ex.create_context('probe').create_subscription('sensor_msgs/msg/JointState', '/joint_state', lambda m: None,
+                                                   SENSOR_DATA)
+    recorder = Recorder(ex, tmp_path / 'rec')
+    player = Player(ex, bag, recorder=recorder)
+    assert player.play() and player.done
+    recorder.finish()
+    copy = list(open_bag(tmp_path / 'rec'))
+    assert len(copy) == len(source) == recorder.message_count
+    assert (copy[-1].topic, copy[-1].log_time_ns, copy[-1].data) == (
+        '/rosout', source[-1].log_time_ns, source[-1].data)
+
+
+def test_a_recorded_replay_keeps_the_source_publish_times(tmp_path: Path) -> None:
+    """Both copy paths (decoded and delivered: /vt/taxels; copied unread: the rest) keep each input's
+    publish time (in the sample, the header stamp, 1-2 ms before the log time), as vt-overlay replay does."""
+    sample = Path(__file__).parents[3] / 'data' / 'sample'
+    ex = Executor()
+    ex.create_context('probe').create_subscription('vt_msgs/msg/TaxelArray', '/vt/taxels', lambda m: None,
+                                                   SENSOR_DATA)
+    recorder = Recorder(ex, tmp_path / 'rec')
+    player = Player(ex, sample, recorder=recorder)
+    assert player.play()
+    recorder.finish()
+    assert player.decoded == 150 and player.copied_raw == 630
+    source = sorted((m.topic, m.log_time_ns, m.publish_time_ns) for m in open_bag(sample))
+    assert all(published < logged for _, logged, published in source)
+    assert sorted((m.topic, m.log_time_ns, m.publish_time_ns) for m in open_bag(tmp_path / 'rec')) == source

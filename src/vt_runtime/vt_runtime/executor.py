@@ -30,7 +30,7 @@ import itertools
 import logging
 import threading
 import time
-from collections.abc import Callable, Coroutine, Iterable
+from collections.abc import Callable, Coroutine, Iterable, Mapping
 from typing import Any
 
 from vt_runtime.callback_failures import CallbackFailures
@@ -140,21 +140,26 @@ class Executor:
         namespace: str = '',
         parameters: dict[str, Any] | None = None,
         remappings: dict[str, str] | Iterable[str] | None = None,
+        *,
+        parameter_origins: Mapping[str, str] | None = None,
     ) -> InProcessContext:
         """A :class:`~vt_runtime.context.NodeContext` for a node (or a test probe) named ``name``.
 
         :param parameters: overrides of declared parameters, by name.
         :param remappings: ``{'/from': '/to'}`` or ROS rules ``['from:=to', ...]``.
+        :param parameter_origins: where each override comes from (``params.yaml:7``), named by
+            the error when the node declares the parameter with another type.
         """
-        ctx = InProcessContext(self, name, namespace, dict(parameters or {}), remappings)
+        ctx = InProcessContext(self, name, namespace, dict(parameters or {}), remappings, parameter_origins)
         self._contexts.append(ctx)
         return ctx
 
     def spawn(self, node_class: type, name: str, namespace: str = '',
               parameters: dict[str, Any] | None = None,
-              remappings: dict[str, str] | Iterable[str] | None = None) -> Any:
+              remappings: dict[str, str] | Iterable[str] | None = None, *,
+              parameter_origins: Mapping[str, str] | None = None) -> Any:
         """Construct ``node_class(ctx)`` on a new context; :meth:`shutdown` will shut it down."""
-        ctx = self.create_context(name, namespace, parameters, remappings)
+        ctx = self.create_context(name, namespace, parameters, remappings, parameter_origins=parameter_origins)
         node = node_class(ctx)
         self._nodes.append(node)
         return node

@@ -82,15 +82,26 @@ class NodeSpec:
         """The remappings as ROS rules ``from:=to``, the form the executor and ``ros2 run`` take."""
         return [f'{src}:={dst}' for src, dst in self.remappings]
 
-    def resolved_parameters(self, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        """Every parameter value this node gets: dicts and files in order, then ``overrides``."""
+    def resolved_parameters(self, overrides: Mapping[str, Any] | None = None,
+                            origins: dict[str, str] | None = None) -> dict[str, Any]:
+        """Every parameter value this node gets: dicts and files in order, then ``overrides``.
+
+        :param origins: if given, filled with where each value comes from (``params.yaml:7``,
+            ``graph.yaml: nodes[0].parameters[1]``, ``--param``), for the node's declare-time
+            errors (a value of the wrong type is found only then).
+        """
         values: dict[str, Any] = {}
-        for source in self.parameters:
+        found: dict[str, str] = {}
+        for index, source in enumerate(self.parameters):
             if isinstance(source, ParamsFile):
-                values.update(load_params_file(source.path, self.fully_qualified_name))
+                values.update(load_params_file(source.path, self.fully_qualified_name, found))
             else:
                 values.update(source)
+                found.update(dict.fromkeys(source, f'{self.source}: {self.field}.parameters[{index}]'))
         values.update(overrides or {})
+        found.update(dict.fromkeys(overrides or {}, '--param'))
+        if origins is not None:
+            origins.update(found)
         return values
 
     def load_class(self) -> type:

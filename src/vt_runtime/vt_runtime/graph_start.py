@@ -52,10 +52,11 @@ class PreparedGraph:
         nodes: dict[str, Any] = {}
         for index, spec in enumerate(self.graph.nodes):
             node_class = spec.load_class()
-            parameters = spec.resolved_parameters(self.overrides.get(index))
+            origins: dict[str, str] = {}
+            parameters = spec.resolved_parameters(self.overrides.get(index), origins)
             _LOG.info('starting %s (%s/%s)', spec.fully_qualified_name, spec.package, spec.executable)
             nodes[spec.fully_qualified_name] = self.executor.spawn(
-                node_class, spec.name, spec.namespace, parameters, spec.remap_rules())
+                node_class, spec.name, spec.namespace, parameters, spec.remap_rules(), parameter_origins=origins)
         return nodes
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import collections
 import itertools
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 from vt_msgs_py.errors import ConfigError
@@ -177,13 +177,14 @@ class InProcessContext:
     _ids = itertools.count()
 
     def __init__(self, executor: Executor, name: str, namespace: str, overrides: dict[str, Any],
-                 remappings: RemapSpec | None) -> None:
+                 remappings: RemapSpec | None, override_origins: Mapping[str, str] | None = None) -> None:
         self.executor = executor
         # Rules are kept as given and resolved per name, exactly as rcl does (node-specific
         # rules, ``~`` and ``{node}`` on either side, ``__ns``/``__node`` renaming the node).
         self._remap = remap_rules(remappings)
         self._name, self._namespace = remap_node(name, namespace or '/', self._remap)
         self._overrides = overrides
+        self._override_origins = dict(override_origins or {})
         self._params: dict[str, Any] = {}
         self._descriptors: dict[str, tuple[ParameterDescriptor, type]] = {}
         self._param_callbacks: list[Callable[[list[Parameter]], SetParametersResult]] = []
@@ -226,11 +227,17 @@ class InProcessContext:
         if expected is float and isinstance(chosen, int) and not isinstance(chosen, bool):
             # rclpy (Jazzy) refuses an integer for a double parameter, so a params file that
             # writes ``alpha: 1`` fails on the robot: fail here too, with the fix in the message.
-            raise ConfigError(f'node {self._name!r} parameters', name,
+            raise ConfigError(self.parameter_source(name), name,
                               f'{chosen!r} is an integer but the parameter is a double: write {float(chosen)!r}')
         self._descriptors[name] = (descriptor, expected)
         self._params[name] = chosen
         return chosen
+
+    def parameter_source(self, name: str) -> str:
+        """What a declare-time error about ``name`` names: the node, after the file and line (or
+        graph entry, or ``--param``) its override came from."""
+        origin = self._override_origins.get(name) if name in self._overrides else None
+        return f'{origin}: node {self._name!r} parameters' if origin else f'node {self._name!r} parameters'
 
     def get_parameter(self, name: str) -> Any:
         try:

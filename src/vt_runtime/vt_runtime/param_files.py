@@ -22,6 +22,10 @@ same graph would, so this follows ``rcl_yaml_param_parser`` and rclpy's override
   ``~`` and ``null`` are refused (rcl would make them the string ``'null'``, never what was meant);
 * entries are applied in file order, later ones overriding earlier ones (files given later
   override files given earlier).
+
+Each value's origin (``file:line``) can be collected beside it (``origins=``): a value that
+parses but has the wrong type for the node's parameter is found only when the node declares it,
+and that error must still point at the line to fix.
 """
 
 from __future__ import annotations
@@ -115,11 +119,20 @@ def _compose(text: str, source: str) -> yaml.Node | None:
         raise ConfigError(where, '', f'not valid YAML: {problem}{column}') from None
 
 
+#: ``(node name pattern, {parameter: value}, {parameter: 'file:line'})``
+LocatedEntry = tuple[str, dict[str, Any], dict[str, str]]
+
+
 def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
     """Every ``(node name pattern, {parameter: value})`` entry of a params file, in file order.
 
     :raises ConfigError: naming the file, line and key for unreadable YAML or a bad value.
     """
+    return [(pattern, params) for pattern, params, _ in read_located_params_file(path)]
+
+
+def read_located_params_file(path: str | Path) -> list[LocatedEntry]:
+    """As :func:`read_params_file`, each entry also with ``{parameter: 'file:line'}``."""
     path = Path(path)
     try:
         text = path.read_text(encoding='utf-8')
@@ -127,17 +140,22 @@ def read_params_file(path: str | Path) -> list[tuple[str, dict[str, Any]]]:
         raise ConfigError(str(path), '', f'cannot read parameters file: {exc.strerror or exc}') from None
     except UnicodeDecodeError as exc:
         raise ConfigError(str(path), '', f'cannot read parameters file: not UTF-8 text ({exc})') from None
-    return parse_params_text(text, str(path))
+    return parse_located_params_text(text, str(path))
 
 
 def parse_params_text(text: str, source: str) -> list[tuple[str, dict[str, Any]]]:
     """Parse the text of a params file (see :func:`read_params_file`); ``source`` names it in errors."""
+    return [(pattern, params) for pattern, params, _ in parse_located_params_text(text, source)]
+
+
+def parse_located_params_text(text: str, source: str) -> list[LocatedEntry]:
+    """As :func:`parse_params_text`, each entry also with ``{parameter: 'source:line'}``."""
     root = _compose(text, source)
     if root is None:
         return []
     if not isinstance(root, yaml.MappingNode):
         raise ConfigError(source, '', 'a parameters file must be a mapping of node names')
-    entries: list[tuple[str, dict[str, Any]]] = []
+    entries: list[LocatedEntry] = []
     _walk_nodes(root, [], source, entries)
     return entries
 
@@ -148,8 +166,7 @@ def _key_text(key: yaml.Node, source: str) -> str:
     return str(key.value)
 
 
-def _walk_nodes(node: yaml.MappingNode, path: list[str], source: str,
-                entries: list[tuple[str, dict[str, Any]]]) -> None:
+def _walk_nodes(node: yaml.MappingNode, path: list[str], source: str, entries: list[LocatedEntry]) -> None:
     for key_node, value_node in node.value:
         key = _key_text(key_node, source)
         where = _Loc(source, key_node).text
@@ -159,13 +176,14 @@ def _walk_nodes(node: yaml.MappingNode, path: list[str], source: str,
             node_name = '/'.join(part.strip('/') for part in path)
             node_name = '/' + node_name.lstrip('/')
             params: dict[str, Any] = {}
+            origins: dict[str, str] = {}
             if not isinstance(value_node, yaml.MappingNode):
                 if isinstance(value_node, yaml.ScalarNode) and value_node.value in ('', '~', 'null'):
-                    entries.append((node_name, params))
+                    entries.append((node_name, params, origins))
                     continue
                 raise ConfigError(where, f'{node_name}.{PARAMS_KEY}', 'must be a mapping of parameters')
-            _walk_params(value_node, '', source, node_name, params)
-            entries.append((node_name, params))
+            _walk_params(value_node, '', source, node_name, params, origins)
+            entries.append((node_name, params, origins))
             continue
         if not isinstance(value_node, yaml.MappingNode):
             field = '/'.join([*path, key])
@@ -186,14 +204,15 @@ def _validate_name_part(key: str, where: str) -> None:
 
 
 def _walk_params(node: yaml.MappingNode, prefix: str, source: str, node_name: str,
-                 params: dict[str, Any]) -> None:
+                 params: dict[str, Any], origins: dict[str, str]) -> None:
     for key_node, value_node in node.value:
         key = _key_text(key_node, source)
         name = f'{prefix}.{key}' if prefix else key
         if isinstance(value_node, yaml.MappingNode):
-            _walk_params(value_node, name, source, node_name, params)
+            _walk_params(value_node, name, source, node_name, params, origins)
             continue
         params[name] = _param_value(value_node, source, f'{node_name}.{PARAMS_KEY}.{name}')
+        origins[name] = _Loc(source, value_node).text
 
 
 def _param_value(node: yaml.Node, source: str, field: str) -> Any:
@@ -235,21 +254,29 @@ def matches(pattern: str, node_fqn: str) -> bool:
     return _pattern_regex(pattern).fullmatch(node_fqn) is not None
 
 
-def params_for_node(entries: Iterable[tuple[str, dict[str, Any]]], node_fqn: str) -> dict[str, Any]:
-    """Merge the entries that apply to ``node_fqn`` (``/ns/name``), later entries winning."""
+def params_for_node(entries: Iterable[tuple[str, dict[str, Any]] | LocatedEntry], node_fqn: str,
+                    origins: dict[str, str] | None = None) -> dict[str, Any]:
+    """Merge the entries that apply to ``node_fqn`` (``/ns/name``), later entries winning.
+
+    :param origins: if given, updated with ``{parameter: 'file:line'}`` of the winning values
+        (from located entries, see :func:`read_located_params_file`).
+    """
     merged: dict[str, Any] = {}
-    for pattern, params in entries:
+    for pattern, params, *located in entries:
         if matches(pattern, node_fqn):
             merged.update(params)
+            if origins is not None and located:
+                origins.update(located[0])
     return merged
 
 
-def load_params_file(path: str | Path, node_fqn: str) -> dict[str, Any]:
+def load_params_file(path: str | Path, node_fqn: str, origins: dict[str, str] | None = None) -> dict[str, Any]:
     """``{parameter: value}`` that ``--params-file path`` gives the node ``node_fqn`` (``/ns/name``).
 
+    :param origins: if given, updated with ``{parameter: 'file:line'}`` of each value returned.
     :raises ConfigError: naming the file, line and key.
     """
-    return params_for_node(read_params_file(path), node_fqn)
+    return params_for_node(read_located_params_file(path), node_fqn, origins)
 
 
 def parse_param_value(text: str, source: str = 'command line', field: str = '') -> Any:

@@ -155,7 +155,10 @@ def declare_params(ctx: NodeContext, cls: type[T]) -> T:
         value = ctx.declare_parameter(name, default, descriptor)
         reason = check_value(name, value, descriptor, hints[field.name])
         if reason:
-            raise ConfigError(f'node {ctx.name!r} parameters', name, reason.split(': ', 1)[1])
+            # the in-process context knows which file and line the value came from (rclpy does not)
+            source = getattr(ctx, 'parameter_source', None)
+            where = source(name) if callable(source) else f'node {ctx.name!r} parameters'
+            raise ConfigError(where, name, reason.split(': ', 1)[1])
         values[field.name] = list(value) if isinstance(value, tuple) else value
     return cls(**values)
 

@@ -5,7 +5,10 @@ injects the messages of the next ``lookahead_s`` of bag time and reschedules its
 unread message — so memory stays constant however long the bag. Each message is injected at
 its log time (shifted by ``offset_ns``: 0 on a bag-clock executor, "now - bag start" on the
 wall clock). A message is decoded only if some subscription listens to its (remapped) topic;
-otherwise its bytes go straight to the recorder, if there is one, or it is skipped.
+otherwise its bytes go straight to the recorder, if there is one, or it is skipped. Copies
+keep the source's publish time (shifted by the same offset), as ``vt-overlay replay`` does.
+Playing is :attr:`Player.done` once the last message has been delivered (or copied), not merely
+once the clock reaches its stamp: a recorder finished right after :meth:`Player.play` holds it.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import os
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
-from vt_msgs_py.bag import BagMessage, bag_info, open_bag
+from vt_msgs_py.bag import BagMessage, ReadStats, bag_info, open_bag
 from vt_msgs_py.errors import VtError
 from vt_runtime.recorder import Recorder
 
@@ -56,7 +59,9 @@ class Player:
         unknown = sorted(set(wanted or ()) - set(self.info.topics))
         if unknown:
             _LOG.warning('%s has no topic(s) %s (it has: %s)', bag, ', '.join(unknown), ', '.join(self.info.topics))
-        self._messages: Iterator[BagMessage] = open_bag(bag, topics=wanted)
+        #: what reading the bag skipped: corrupt chunks (warned of; their messages are not played)
+        self.read_stats = ReadStats()
+        self._messages: Iterator[BagMessage] = open_bag(bag, topics=wanted, stats=self.read_stats)
         self._remap = dict(remap or {})
         self._recorder = recorder
         self._lookahead_ns = int(lookahead_s * 1e9)
@@ -68,6 +73,7 @@ class Player:
         self._started = False
         self._exhausted = False
         self._last_log_ns: int | None = None
+        self._delivered = False  # the event after the last message's delivery has run
         self.decoded = 0
         self.copied_raw = 0
         self.skipped = 0
@@ -98,10 +104,8 @@ class Player:
 
     @property
     def done(self) -> bool:
-        """Every message was handed over and the executor's clock has passed the last one."""
-        now = self._executor.now_ns()  # first: it follows a step of the system clock, which moves the last stamp
-        last = self.last_stamp_ns
-        return self._exhausted and (last is None or now >= last)
+        """Every message was handed over and the last one delivered (or copied to the recorder)."""
+        return self._exhausted and (self._last_log_ns is None or self._delivered)
 
     @property
     def last_stamp_ns(self) -> int | None:
@@ -145,6 +149,14 @@ class Player:
             self._peek()
         if self._next is not None:
             self._executor.schedule_when(self._next_due, self._pump)
+        elif self._last_log_ns is not None:
+            # once per bag: queued after the last message's events at its stamp (FIFO within a
+            # stamp), so it runs after the last delivery or raw copy, which the clock merely
+            # reaching that stamp does not guarantee (other events at the stamp may run first)
+            self._executor.schedule(self._last_log_ns + self.offset_ns, self._mark_delivered)
+
+    def _mark_delivered(self) -> None:
+        self._delivered = True
 
     def _hand_over(self, message: BagMessage) -> None:
         topic = self._remap.get(message.topic, message.topic)
@@ -159,12 +171,13 @@ class Player:
                              self.bag, message.msgtype, message.topic, message.log_time_ns, exc)
                 return
             if self._recorder is not None:
-                self._recorder.note_raw(msg, message.data)
+                self._recorder.note_raw(msg, message.data, message.publish_time_ns + self.offset_ns)
             self._executor.inject(topic, message.msgtype, msg, stamp)
             self.decoded += 1
         elif self._recorder is not None and self._recorder.wants(topic):
             recorder, data, msgtype = self._recorder, message.data, message.msgtype
-            self._executor.schedule(stamp, lambda: recorder.write_raw(topic, msgtype, data, stamp))
+            published = message.publish_time_ns + self.offset_ns
+            self._executor.schedule(stamp, lambda: recorder.write_raw(topic, msgtype, data, stamp, published))
             self.copied_raw += 1
         else:
             self.skipped += 1

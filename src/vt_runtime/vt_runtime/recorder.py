@@ -83,7 +83,7 @@ class Recorder:
         self._deferred: dict[str, tuple[tuple[Qos, ...] | None, VtError]] = {}
         #: messages of refused topics (not recorded)
         self.skipped = 0
-        self._raw: dict[int, tuple[Any, bytes]] = {}
+        self._raw: dict[int, tuple[Any, bytes, int | None]] = {}
         self._lock = threading.Lock()
         self._finished = False
         self.errors = 0
@@ -147,18 +147,26 @@ class Recorder:
             self.skipped += topic in self._refused
         return False
 
-    def note_raw(self, msg: Any, data: bytes) -> None:
-        """``msg`` was decoded from ``data``: when it is delivered, write ``data`` itself."""
-        with self._lock:
-            self._raw[id(msg)] = (msg, data)
+    def note_raw(self, msg: Any, data: bytes, publish_time_ns: int | None = None) -> None:
+        """``msg`` was decoded from ``data``: when it is delivered, write ``data`` itself.
 
-    def write_raw(self, topic: str, msgtype: str, data: bytes, stamp_ns: int) -> None:
-        """Write already serialized CDR (a topic nobody in the graph decodes)."""
+        :param publish_time_ns: the source's publish time, executor ns (``None``: the delivery stamp).
+        """
+        with self._lock:
+            self._raw[id(msg)] = (msg, data, publish_time_ns)
+
+    def write_raw(self, topic: str, msgtype: str, data: bytes, stamp_ns: int,
+                  publish_time_ns: int | None = None) -> None:
+        """Write already serialized CDR (a topic nobody in the graph decodes).
+
+        :param stamp_ns: log time, executor ns.
+        :param publish_time_ns: the source's publish time, executor ns (``None``: ``stamp_ns``).
+        """
         if not self.wants(topic) or not self._declared_for_message(topic, msgtype):
             return
         with self._lock:
             if not self._finished:
-                self._writer.write_raw(topic, msgtype, data, stamp_ns)
+                self._writer.write_raw(topic, msgtype, data, stamp_ns, publish_time_ns)
 
     def _on_message(self, topic: str, msg_type: str, msg: Any, stamp_ns: int) -> None:
         with self._lock:
@@ -170,7 +178,7 @@ class Recorder:
                 if self._finished:
                     return
                 if raw is not None and raw[0] is msg:
-                    self._writer.write_raw(topic, msg_type, raw[1], stamp_ns)
+                    self._writer.write_raw(topic, msg_type, raw[1], stamp_ns, raw[2])
                 else:
                     self._writer.write(topic, msg, stamp_ns, msgtype=msg_type)
         except VtError as exc:

@@ -9,6 +9,7 @@ constant memory; a recording cut short by a crash reads up to its last complete 
 """
 
 from vt_msgs_py.bag.background import BackgroundBagWriter
+from vt_msgs_py.bag.damage import BagCorruptChunkWarning, BagSummaryWarning, ReadStats
 from vt_msgs_py.bag.message import BagMessage, ForeignBagMessage, decode_message
 from vt_msgs_py.bag.metadata import (
     METADATA_FILE,
@@ -30,14 +31,17 @@ __all__ = [
     'DEFAULT_RECORD_SIZE_LIMIT',
     'METADATA_FILE',
     'BackgroundBagWriter',
+    'BagCorruptChunkWarning',
     'BagInfo',
     'BagMessage',
     'BagMetadata',
+    'BagSummaryWarning',
     'BagTruncatedWarning',
     'BagWarning',
     'BagWriter',
     'FileInformation',
     'ForeignBagMessage',
+    'ReadStats',
     'TopicInfo',
     'TopicMetadata',
     'TopicSchema',

@@ -19,6 +19,7 @@ from typing import IO, NamedTuple
 import yaml
 from rosbags.interfaces import Qos
 
+from vt_msgs_py.bag.damage import ReadStats
 from vt_msgs_py.bag.message import BagMessage
 from vt_msgs_py.bag.metadata import METADATA_FILE, BagMetadata, metadata_from_dict, read_metadata
 from vt_msgs_py.bag.qos import qos_from_yaml
@@ -75,23 +76,29 @@ def open_bag(
     topics: Iterable[str] | str | None = None,
     *,
     record_size_limit: int = DEFAULT_RECORD_SIZE_LIMIT,
+    stats: ReadStats | None = None,
 ) -> Iterator[BagMessage]:
     """Iterate over a recording's messages in log-time order, streaming chunk by chunk.
 
     The files are located (and a bad path reported) when this is called; messages are read as
     the iterator is consumed. A file cut short by a crash yields everything up to its last
-    complete chunk and one :class:`~vt_msgs_py.bag.source.BagTruncatedWarning`.
+    complete chunk and one :class:`~vt_msgs_py.bag.source.BagTruncatedWarning`. A chunk that
+    fails its CRC or decompression while the file's chunk index is intact is skipped with a
+    :class:`~vt_msgs_py.bag.damage.BagCorruptChunkWarning` (file, byte offset, time span); a
+    damaged summary makes the data section be scanned instead (a
+    :class:`~vt_msgs_py.bag.damage.BagSummaryWarning`).
 
     :param path: a rosbag2 folder, a ``.mcap`` file, or an open binary stream (a pipe is read in
         one pass).
     :param topics: only these topic names (a single name is accepted too); ``None`` for all.
     :param record_size_limit: largest record or uncompressed chunk accepted, bytes; larger means
         a corrupt length field and raises :class:`BagError`.
-    :raises BagError: the path is not a bag, or (while iterating) a file is corrupt: the message
-        names the file and byte offset.
+    :param stats: filled while iterating with what was skipped (corrupt chunks, damaged summaries).
+    :raises BagError: the path is not a bag, or (while iterating) a file is corrupt where no
+        index leads past the damage: the message names the file and byte offset.
     """
     wanted = _topic_set(topics)
-    files, meta = _locate(path, record_size_limit)
+    files, meta = _locate(path, record_size_limit, stats)
     return _merge(files, _start_hints(files, meta), wanted)
 
 
@@ -158,15 +165,15 @@ def _topic_set(topics: Iterable[str] | str | None) -> frozenset[str] | None:
     return wanted
 
 
-def _locate(path: BagSource, limit: int) -> tuple[list[McapFile], BagMetadata | None]:
+def _locate(path: BagSource, limit: int, stats: ReadStats | None = None) -> tuple[list[McapFile], BagMetadata | None]:
     """The storage files of a bag, in order, and its metadata.yaml when there is one."""
     if not isinstance(path, (str, os.PathLike)):
         if not hasattr(path, 'read'):
             raise TypeError(f'a bag is a folder, a .mcap path or a binary stream, not {path!r}')
-        return [McapFile(path, record_size_limit=limit)], None
+        return [McapFile(path, record_size_limit=limit, stats=stats)], None
     root = Path(path)
     if root.is_file():
-        return [McapFile(root, record_size_limit=limit)], None
+        return [McapFile(root, record_size_limit=limit, stats=stats)], None
     if not root.is_dir():
         raise BagError(f'{root}: no such bag (neither a rosbag2 folder nor an .mcap file)')
     meta_path = root / METADATA_FILE
@@ -174,7 +181,7 @@ def _locate(path: BagSource, limit: int) -> tuple[list[McapFile], BagMetadata | 
         found = sorted(root.glob('*.mcap'), key=_split_order)
         if not found:
             raise BagError(f'{root}: not a bag: no {METADATA_FILE} and no .mcap file')
-        return [McapFile(p, record_size_limit=limit) for p in found], None
+        return [McapFile(p, record_size_limit=limit, stats=stats) for p in found], None
     meta = read_metadata(meta_path)
     if meta.storage_identifier != 'mcap':
         raise BagError(
@@ -191,7 +198,7 @@ def _locate(path: BagSource, limit: int) -> tuple[list[McapFile], BagMetadata | 
         file = root / rel
         if not file.is_file():
             raise BagError(f'{meta_path}: relative_file_paths lists {rel!r}, which is not in {root}')
-        files.append(McapFile(file, record_size_limit=limit))
+        files.append(McapFile(file, record_size_limit=limit, stats=stats))
     return files, meta
 
 

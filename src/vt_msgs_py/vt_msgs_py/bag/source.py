@@ -14,7 +14,9 @@ records are parsed with mcap's own ``StreamReader``/``breakup_chunk``, and this 
   decompress, is of an unknown compression, disagrees with its size field or fails its CRC
   (checked here, with :mod:`vt_msgs_py.bag.crc`), or an index pointing outside the file raise
   :class:`BagError` naming the file and the byte offset (messages before it have been yielded
-  already).
+  already), except where :mod:`vt_msgs_py.bag.damage` reads on: a bad chunk that the intact
+  chunk index locates is skipped with a warning, and a damaged summary makes the data section be
+  scanned instead.
 """
 
 from __future__ import annotations
@@ -31,10 +33,11 @@ import lz4.frame
 import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, ChunkIndex, Footer, Message, Metadata, Schema
+from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.summary import Summary
 
+from vt_msgs_py.bag import damage
 from vt_msgs_py.bag.channels import Block, ChannelInfo, Definitions, ordered
 from vt_msgs_py.bag.crc import crc32
 from vt_msgs_py.bag.message import BagMessage
@@ -67,12 +70,16 @@ class McapFile:
         from its start (using the summary), a non-seekable one (a pipe) once, front to back, and
         only one of :meth:`messages` / :meth:`summary` can then be asked of it.
     :param record_size_limit: largest record or uncompressed chunk accepted, bytes.
+    :param stats: counts what was skipped (see :mod:`vt_msgs_py.bag.damage`).
     """
 
     def __init__(
-        self, source: str | Path | IO[bytes], *, record_size_limit: int = DEFAULT_RECORD_SIZE_LIMIT
+        self, source: str | Path | IO[bytes], *, record_size_limit: int = DEFAULT_RECORD_SIZE_LIMIT,
+        stats: damage.ReadStats | None = None,
     ) -> None:
         self._source = source
+        self.stats = stats
+        self._damaged: str | None = None  # why the summary was not used (warned once per file)
         self.name = (
             str(source) if isinstance(source, (str, Path)) else str(getattr(source, 'name', '<stream>'))
         )
@@ -156,11 +163,17 @@ class McapFile:
         stream.seek(size - len(MAGIC))
         if stream.read(len(MAGIC)) != MAGIC:
             return None  # no footer: truncated or still being written; the scan will say which
+        problem = damage.summary_damage(stream, size)
         stream.seek(0)
         try:
-            summary = SeekingReader(stream, record_size_limit=self.limit).get_summary()
-        except CORRUPT:
-            return None  # a damaged summary: the data section is scanned, and fails where it is bad
+            summary = None if problem else SeekingReader(stream, record_size_limit=self.limit).get_summary()
+        except CORRUPT as exc:
+            problem = f'not valid MCAP: {explain(exc, self.limit)}'
+        if problem:  # the data section is scanned up to its end, and fails where it is bad
+            if self._damaged is None:
+                damage.warn_damaged_summary(self.name, problem, self.stats)
+            self._damaged = problem
+            return None
         if summary is None:
             return None
         for index in summary.chunk_indexes:
@@ -203,6 +216,11 @@ class McapFile:
                 continue
             yield index.message_start_time, index.chunk_start_offset, _Loader(self, stream, index, defs)
 
+    def skip_chunk(self, index: ChunkIndex, error: damage.CorruptChunkError) -> list[tuple[int, Message]]:
+        """An indexed chunk that cannot be read: warned of, counted, and read as empty."""
+        damage.skip_chunk(self.name, index, error, self.stats)
+        return []
+
     def read_chunk_at(
         self, stream: IO[bytes], index: ChunkIndex, defs: Definitions
     ) -> list[tuple[int, Message]]:
@@ -241,7 +259,7 @@ class McapFile:
         try:
             records = breakup_chunk(dataclasses.replace(chunk, compression='', data=self._checked_records(chunk)))
         except CORRUPT as exc:
-            raise BagError(
+            raise damage.CorruptChunkError(
                 f'{self.name}: byte {offset}: corrupt {chunk.compression or "uncompressed"} chunk: {exc}'
             ) from None
         out = []
@@ -292,6 +310,7 @@ class McapFile:
         )
         end = reader.offset
         chunks = messages = 0
+        data_end = False
         while True:
             try:
                 record = next(records)
@@ -301,11 +320,18 @@ class McapFile:
                 self._warn_truncated(end, exc.offset, chunks, messages)
                 return
             except CORRUPT as exc:
+                if data_end:  # the summary section (only an index) is damaged: every message was read
+                    damage.warn_damaged_summary(self.name, f'byte {end}: {explain(exc, self.limit)}', self.stats)
+                    return
                 raise BagError(
                     f'{self.name}: byte {end}: not a valid MCAP record: {explain(exc, self.limit)}'
                 ) from None
             offset, end = end, reader.offset
-            if isinstance(record, (Schema, Channel)):
+            if isinstance(record, DataEnd):
+                data_end = True
+                if self._damaged is not None:
+                    return  # what follows is the summary already found damaged
+            elif isinstance(record, (Schema, Channel)):
                 defs.add(record)
             elif isinstance(record, Chunk):
                 items = self._unpack(record, offset, defs)
@@ -367,4 +393,7 @@ class _Loader:
         self.file = file
 
     def __call__(self) -> list[tuple[int, Message]]:
-        return self.file.read_chunk_at(*self.args)
+        try:
+            return self.file.read_chunk_at(*self.args)
+        except damage.CorruptChunkError as exc:  # the index locates the next chunk: lose only this one
+            return self.file.skip_chunk(self.args[1], exc)

@@ -61,10 +61,13 @@ def check_graph(path: Path, *, spawn: bool = True, params: Iterable[str] = ()) -
     overrides = parse_param_overrides(list(params), graph)
     classes = {}
     parameters = {}
+    origins: dict[str, dict[str, str]] = {}
     for index, node in enumerate(graph.nodes):
         cls = node.load_class()
         classes[node.fully_qualified_name] = f'{cls.__module__}:{cls.__qualname__}'
-        parameters[node.fully_qualified_name] = node.resolved_parameters(overrides.get(index))
+        origins[node.fully_qualified_name] = {}
+        parameters[node.fully_qualified_name] = node.resolved_parameters(overrides.get(index),
+                                                                         origins[node.fully_qualified_name])
     if not spawn:
         return CheckReport(graph, parameters, classes, None, None)
     executor = Executor(realtime=False, start_ns=0)
@@ -73,7 +76,8 @@ def check_graph(path: Path, *, spawn: bool = True, params: Iterable[str] = ()) -
         for node in graph.nodes:
             known_pubs, known_subs = _entities(executor)
             executor.spawn(node.load_class(), node.name, node.namespace,
-                           parameters[node.fully_qualified_name], node.remap_rules())
+                           parameters[node.fully_qualified_name], node.remap_rules(),
+                           parameter_origins=origins[node.fully_qualified_name])
             for topic, publishers in executor.bus.publishers.items():
                 for publisher in publishers:
                     if id(publisher) not in known_pubs:

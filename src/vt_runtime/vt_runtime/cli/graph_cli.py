@@ -88,7 +88,9 @@ def summarize(result: RunResult) -> str:
     if result.player is not None:
         p = result.player
         lines.append(f'  replayed {p.bag}: {p.decoded} messages decoded and delivered, {p.copied_raw} copied '
-                     f'unread, {p.skipped} skipped' + (f', {p.decode_errors} undecodable' if p.decode_errors else ''))
+                     f'unread, {p.skipped} skipped' + (f', {p.decode_errors} undecodable' if p.decode_errors else '')
+                     + (f'; {p.read_stats.skipped_chunks} corrupt chunk(s) of the bag skipped (see the warnings)'
+                        if p.read_stats.skipped_chunks else ''))
     for topic, count in sorted(result.delivered.items()):
         lines.append(f'  {topic}: {count} messages')
     if result.recorder is not None:
