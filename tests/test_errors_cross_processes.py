@@ -21,7 +21,7 @@ from vt_msgs_py.errors import ConfigError, VtError
 
 SRC = Path(__file__).resolve().parents[1] / 'src'
 #: modules that define errors, imported so that every subclass is registered
-MODULES = ['vt_msgs_py.errors', 'vt_runtime.names', 'vt_runtime.cli.graph_run', 'vt_sensor_driver.errors',
+MODULES = ['vt_msgs_py.errors', 'vt_msgs_py.bag.damage', 'vt_runtime.names', 'vt_runtime.cli.graph_run', 'vt_sensor_driver.errors',
            'vt_overlay.kinematics', 'vt_overlay.replay_runner', 'vt_policy_bridge.errors', 'vt_sim.errors',
            'vt_dataset.errors', 'vt_pad_mold.errors']
 SAMPLES = {str: 'x.yaml', int: 3, float: 1.5, bool: True}
