@@ -15,6 +15,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from vt_msgs_py.bag import BagWriter, TopicSchema, bag_info, open_bag
+from vt_msgs_py.convert import dict_to_joint_state
 from vt_msgs_py.errors import BagError
 from vt_msgs_py.testing import plain_fields, shared_data
 from vt_msgs_py.typestore import new_message
@@ -89,3 +90,26 @@ def test_a_jazzy_schema_passed_in_is_the_one_a_plain_declaration_writes(tmp_path
     assert copied['/a'].schema == copied['/b'].schema == info.schema
     with (tmp_path / 'copy' / 'copy_0.mcap').open('rb') as f:
         assert len(make_reader(f).get_summary().schemas) == 1
+
+
+def test_a_real_bags_schema_with_comments_is_the_typestores_layout(tmp_path: Path) -> None:
+    """rosbag2 stores definitions with their comments, so no real bag's text equals the generated
+    one: the layout decides. A Humble JointState (no hash) is Jazzy's layout, a Humble Range is not;
+    a Jazzy schema with a comment added and its hash recorded is Jazzy's. Topics of the typestore's
+    layout take serialized messages (a graph node publishing a topic the played bag also has)."""
+    humble = bag_info(HUMBLE).topics
+    with BagWriter(tmp_path / 'src') as bag:
+        bag.write('/s', new_message('std_msgs/msg/String', data='x'), 1)
+    own = bag_info(tmp_path / 'src').topics['/s'].schema
+    assert own is not None
+    commented = TopicSchema(own.name, own.encoding, b'# a comment, as rosbag2 keeps them\n' + own.data, own.type_hash)
+    with BagWriter(tmp_path / 'copy') as bag:
+        bag.add_topic('/joint_state', 'sensor_msgs/msg/JointState', schema=humble['/joint_state'].schema)
+        bag.add_topic('/s', 'std_msgs/msg/String', schema=commented)
+        bag.add_topic('/range', 'sensor_msgs/msg/Range', schema=humble['/range'].schema)
+        bag.write('/joint_state', dict_to_joint_state({'j': 0.5}, 2), 2)
+        bag.write('/s', new_message('std_msgs/msg/String', data='y'), 3)
+        with pytest.raises(BagError, match="/range: declared with its source bag's definition"):
+            bag.write('/range', new_message('sensor_msgs/msg/Range'), 4)
+    got = {m.topic: m.decode() for m in open_bag(tmp_path / 'copy')}
+    assert list(got['/joint_state'].position) == [0.5] and got['/s'].data == 'y'

@@ -132,10 +132,11 @@ def test_the_console_script_is_installed() -> None:
     assert done.returncode == 0 and '--record OUT' in done.stdout and '--realtime, --no-realtime' in done.stdout
 
 
-@pytest.mark.parametrize('signame', ['SIGTERM', 'SIGHUP'])
-def test_a_stop_signal_finishes_the_recording_like_ctrl_c(tmp_path: Path, signame: str) -> None:
+@pytest.mark.parametrize(('signame', 'repeats'), [('SIGTERM', 1), ('SIGHUP', 1), ('SIGTERM', 3)])
+def test_a_stop_signal_finishes_the_recording_like_ctrl_c(tmp_path: Path, signame: str, repeats: int) -> None:
     """What a supervisor sends (timeout, systemd, docker stop): the bag gets its summary and
-    metadata.yaml, and reads without a truncation warning."""
+    metadata.yaml, and reads without a truncation warning. ``timeout`` signals the process and
+    then its group: the signals after the first must not cut the finish short."""
     import signal
     import time
     import warnings
@@ -151,7 +152,9 @@ def test_a_stop_signal_finishes_the_recording_like_ctrl_c(tmp_path: Path, signam
             time.sleep(0.05)
         time.sleep(0.7)  # running, part of the way into the 3 s sample
         assert proc.poll() is None, proc.communicate()
-        proc.send_signal(getattr(signal, signame))
+        for _ in range(repeats):
+            proc.send_signal(getattr(signal, signame))
+            time.sleep(0.01)
         stdout, stderr = proc.communicate(timeout=30)
     finally:
         proc.kill()
@@ -162,3 +165,27 @@ def test_a_stop_signal_finishes_the_recording_like_ctrl_c(tmp_path: Path, signam
         warnings.simplefilter('error')  # a truncated file would warn
         info = bag_info(out)
     assert 0 < info.message_count < 780 and f'recorded {info.message_count} messages' in stdout
+
+
+def test_a_played_bag_with_a_corrupt_chunk_fails_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The chunk is skipped (the rest plays), but the run saw less than the bag held: exit 1, said."""
+    import shutil
+    import warnings
+
+    from mcap.reader import make_reader
+
+    copy = tmp_path / 'damaged' / 'sample_0.mcap'
+    copy.parent.mkdir()
+    shutil.copy(SAMPLE / 'sample_0.mcap', copy)
+    with open(copy, 'rb') as f:
+        bad = min(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    data = bytearray(copy.read_bytes())
+    data[bad.chunk_start_offset + bad.chunk_length // 2] ^= 0xFF
+    copy.write_bytes(bytes(data))
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')  # the skip's own warning (test_player checks it)
+        code = main(['run', str(_graph(tmp_path)), '--bag', str(copy), '--record', str(tmp_path / 'rec'),
+                     '--no-progress'])
+    out = capsys.readouterr().out
+    assert code == 1 and '1 corrupt chunk(s) of the bag skipped' in out
+    assert (tmp_path / 'rec' / 'metadata.yaml').is_file()

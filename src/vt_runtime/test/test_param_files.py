@@ -170,6 +170,14 @@ def test_nan_and_quoted_values() -> None:
     assert entry[1] == {'a': '5e-1', 'b': 'y', 'c': ['1', '2']}
 
 
+def test_an_explicit_str_tag_keeps_a_string_as_rcl_does() -> None:
+    """rcl (Jazzy) reads ``!!str 5`` as the string '5'; untagged, the same text is an int."""
+    (entry,) = parse_params_text('n:\n  ros__parameters:\n    a: !!str 5\n    b: !!str y\n    c: !!str 5e-1\n'
+                                 '    d: 5\n    e: [!!str 1, !!str 2]\n', 't.yaml')
+    assert entry[1] == {'a': '5', 'b': 'y', 'c': '5e-1', 'd': 5, 'e': ['1', '2']}
+    assert parse_param_value('!!str 5') == '5' and parse_param_value('5') == 5
+
+
 def test_a_params_file_with_scientific_notation_loads(tmp_path: Path) -> None:
     path = tmp_path / 'gains.yaml'
     path.write_text('/**:\n  ros__parameters:\n    period_s: 5e-1\n    gains: [1e-3, 2.5e-2]\n    use_lut: y\n')

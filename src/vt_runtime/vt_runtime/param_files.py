@@ -104,13 +104,26 @@ def rcl_scalar(text: str, quoted: bool) -> bool | int | float | str | None:
     return value
 
 
+_STR_TAG = 'tag:yaml.org,2002:str'
+_UNTAGGED = 'tag:vt_runtime,2026:untagged'
+
+
+class _TagLoader(yaml.SafeLoader):
+    """Composes without typing untagged scalars: rcl types them itself (:func:`rcl_scalar`), so the
+    only tag left on a scalar is one the file wrote (``!!str``)."""
+
+    yaml_implicit_resolvers: dict = {}  # PyYAML's class-level resolver table: none
+    DEFAULT_SCALAR_TAG = _UNTAGGED
+
+
 def _construct_scalar(node: yaml.ScalarNode) -> Any:
-    return rcl_scalar(node.value, node.style in ("'", '"'))
+    # quoted, or an explicit ``!!str``: a string, as rcl keeps them
+    return rcl_scalar(node.value, node.style in ("'", '"') or node.tag == _STR_TAG)
 
 
 def _compose(text: str, source: str) -> yaml.Node | None:
     try:
-        return yaml.compose(text, Loader=yaml.SafeLoader)
+        return yaml.compose(text, Loader=_TagLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f'{source}:{mark.line + 1}' if mark is not None else source

@@ -139,3 +139,19 @@ def test_recovers_once_the_device_clock_keeps_pace_again() -> None:
     trusted = stamps[int(2.5 * 50):]  # a 2 s window proves the pace
     assert np.all(trusted <= receive[int(2.5 * 50):])
     assert np.all(np.abs(trusted - receive[int(2.5 * 50):]) < 100_000)
+
+
+def test_a_backlog_drained_faster_than_real_time_keeps_device_time_stamps() -> None:
+    """After a 3 s host stall the 150 queued frames arrive at 2x real time (a UART draining, a starved
+    reader catching up): latency stays high for 3 s, but device time runs ahead of host time, so
+    the frames keep their sampling instants instead of their late receive times."""
+    sync = ClockSync()
+    feed_clock(sync, 2.0, device_us_per_s=1e6)
+    t_stall = 10**12 + 2 * 10**9
+    true = t_stall + np.arange(300) * 20_000_000                         # sampled on time, 50 Hz
+    receive = t_stall + 3 * 10**9 + np.arange(300) * 10_000_000          # from 3 s late, 2 frames per 20 ms
+    receive = np.maximum(receive, true + 300_000)                        # never before it was sent
+    device = 3_000_000 + (true - t_stall) // 1000                        # feed_clock ended at 2.98 s of device time
+    stamps = np.array([sync.map(int(d), int(r)) for d, r in zip(device, receive, strict=True)])
+    assert not sync.implausible and sync.implausible_count == 0
+    assert np.max(np.abs(stamps - true)) < 10_000_000  # within the usual few ms of the sampling instant

@@ -22,8 +22,11 @@ Implausible device clocks: the restart rules catch device time running *ahead* o
 clock that falls behind (firmware printing ``millis()`` where ``micros()`` belongs, a stalled timer,
 a constant) would otherwise map every frame near the first one's instant, because the minimum
 filter takes the ever-growing ``r - d`` as latency. So when the latency above the floor stays over
-``implausible_latency_s`` for ``implausible_hold_s`` of host time (a host stall delivers a burst at
-one receive time and never sustains it), the clock is declared implausible
+``implausible_latency_s`` for ``implausible_hold_s`` of host time while device time advanced at
+less than ``implausible_rate`` of host time over that window, the clock is declared implausible
+(a host stall delivers a burst at one receive time and never sustains it; a backlog drained over a
+UART or by a starved reader catching up does sustain it, but its device time runs *faster* than
+the host's as it drains, so it keeps its device-time stamps)
 (:attr:`ClockSync.implausible`, counted in :attr:`ClockSync.implausible_count`): the estimate
 restarts and :meth:`ClockSync.map` returns receive times. A fresh estimate keeps running in the
 background; once device time has advanced with host time (within ``reset_tolerance_s``) over
@@ -51,6 +54,8 @@ class ClockSync:
         stamps fall back to receive times, seconds.
     :param recover_s: host time over which device time must advance with host time before its
         mapping is trusted again, seconds.
+    :param implausible_rate: device seconds per host second below which sustained latency means a
+        clock that falls behind (``millis()``: 0.001, stalled: 0) rather than a draining backlog (> 1).
     """
 
     def __init__(
@@ -62,6 +67,7 @@ class ClockSync:
         implausible_latency_s: float = 0.5,
         implausible_hold_s: float = 1.0,
         recover_s: float = 2.0,
+        implausible_rate: float = 0.5,
     ) -> None:
         if not (0 < bucket_s < window_s):
             raise ValueError(f'need 0 < bucket_s < window_s, got bucket_s={bucket_s}, window_s={window_s}')
@@ -73,6 +79,7 @@ class ClockSync:
         self._late_bound_ns = int(implausible_latency_s * 1e9)
         self._hold_ns = int(implausible_hold_s * 1e9)
         self._recover_ns = int(recover_s * 1e9)
+        self._slow_rate = implausible_rate
         #: whether stamps are receive times because the device clock fell behind the host's
         self.implausible = False
         #: how often the device clock was found implausible
@@ -150,6 +157,9 @@ class ClockSync:
         elif receive_ns - self._late_since[0] >= self._hold_ns:
             host_elapsed = receive_ns - self._late_since[0]
             rate = (device_ns - self._late_since[1]) / host_elapsed
+            if rate >= self._slow_rate and not self.implausible:  # a backlog draining: device time is fine
+                self._late_since = (receive_ns, device_ns)
+                return mapped_ns
             if not self.implausible:
                 self.implausible, self.implausible_rate = True, rate
                 self.implausible_count += 1

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numbers
 from typing import Any, NamedTuple
 
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.base import TypesysError
 
 from vt_msgs_py.errors import BagError
@@ -19,6 +20,7 @@ from vt_msgs_py.typestore import typestore
 
 _UINT64 = 2**64
 _JAZZY: dict[str, TopicSchema] = {}  # generated schemas, per type
+_LAYOUTS: dict[tuple[str, bytes], bool] = {}  # (type, definition text) -> same layout as the typestore's
 
 
 class TopicSchema(NamedTuple):
@@ -47,11 +49,37 @@ def jazzy_schema(where: str, topic: str, msgtype: str) -> TopicSchema:
     return _jazzy(msgtype) or _refuse(where, topic, msgtype)
 
 
-def is_jazzy(schema: TopicSchema) -> bool:
-    """Whether ``schema`` is exactly what the typestore generates for its type (bytes the
-    typestore serializes fit it)."""
+def is_generated(schema: TopicSchema) -> bool:
+    """Whether ``schema`` is, byte for byte, what the typestore generates (one of our own bags)."""
     own = _jazzy(schema.name)
     return own is not None and schema.encoding == own.encoding and bytes(schema.data) == own.data
+
+
+def is_jazzy(schema: TopicSchema) -> bool:
+    """Whether ``schema`` describes the same layout as the typestore's definition of its type (bytes
+    the typestore serializes fit it).
+
+    Compared by layout, not text: rosbag2 stores definitions with their comments, so a real bag's
+    text never equals the generated one. The recorded RIHS01 hash decides when there is one (Jazzy
+    bags); otherwise (Humble) the definition is parsed and hashed (cached per distinct text).
+    """
+    own = _jazzy(schema.name)
+    if own is None:
+        return False
+    if schema.type_hash:
+        return schema.type_hash == own.type_hash
+    if schema.encoding != own.encoding:
+        return False
+    key = (schema.name, bytes(schema.data))
+    found = _LAYOUTS.get(key)
+    if found is None:
+        try:
+            store = get_typestore(Stores.EMPTY)
+            store.register(get_types_from_msg(key[1].decode(), schema.name))
+            found = _LAYOUTS[key] = store.hash_rihs01(schema.name) == own.type_hash
+        except (TypesysError, KeyError, AssertionError, ValueError, TypeError, UnicodeDecodeError):
+            found = _LAYOUTS[key] = False  # not parseable here: treat as foreign (raw copies only)
+    return found
 
 
 def _jazzy(msgtype: str) -> TopicSchema | None:

@@ -44,7 +44,7 @@ from vt_msgs_py.bag.metadata import (
     write_metadata,
 )
 from vt_msgs_py.bag.qos import default_qos, dump_yaml, qos_to_yaml
-from vt_msgs_py.bag.schema import TopicSchema, checked_stamp, is_jazzy, jazzy_schema
+from vt_msgs_py.bag.schema import TopicSchema, checked_stamp, is_generated, is_jazzy, jazzy_schema
 from vt_msgs_py.errors import BagError
 from vt_msgs_py.typestore import typestore
 
@@ -200,7 +200,7 @@ class BagWriter:
                 raise BagError(f'{self.path}: topic {topic!r} is {msgtype}, its schema is of {schema.name!r}')
             schema = TopicSchema(schema.name, schema.encoding, bytes(schema.data), schema.type_hash)
             jazzy = is_jazzy(schema)
-            if jazzy and not schema.type_hash:
+            if not schema.type_hash and is_generated(schema):  # our own text without its hash: as if by type
                 schema = jazzy_schema('', topic, msgtype)
         self.open()
         assert self._mcap is not None

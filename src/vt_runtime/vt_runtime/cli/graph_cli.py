@@ -102,8 +102,17 @@ def summarize(result: RunResult) -> str:
     return '\n'.join(lines) + '\n'
 
 
+_STOP_SIGNALS = (signal.SIGTERM,) + ((signal.SIGHUP,) if hasattr(signal, 'SIGHUP') else ())
+
+
 def _terminate_as_interrupt(signum: int, frame: object) -> None:
-    """SIGTERM/SIGHUP stop the run like Ctrl-C, so the recording is finished rather than cut off."""
+    """SIGTERM/SIGHUP stop the run like Ctrl-C, so the recording is finished rather than cut off.
+
+    Once: further stop signals are ignored while the graph shuts down and the bag is finished
+    (``timeout`` signals the process and then its process group: the second would cut the finish).
+    """
+    for sig in _STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
     raise KeyboardInterrupt(f'signal {signum}')
 
 
@@ -113,13 +122,13 @@ def _stop_signals_interrupt() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    wanted = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, 'SIGHUP') else [])
-    previous = {sig: signal.signal(sig, _terminate_as_interrupt) for sig in wanted}
+    previous = {sig: signal.signal(sig, _terminate_as_interrupt) for sig in _STOP_SIGNALS}
     try:
         yield
     finally:
+        stopping = signal.getsignal(_STOP_SIGNALS[0]) == signal.SIG_IGN  # a stop signal came: keep ignoring them
         for sig, handler in previous.items():
-            signal.signal(sig, handler)
+            signal.signal(sig, signal.SIG_IGN if stopping else handler)
 
 
 def main(argv: list[str] | None = None) -> int:

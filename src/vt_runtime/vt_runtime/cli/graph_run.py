@@ -78,9 +78,11 @@ class RunResult:
     @property
     def exit_code(self) -> int:
         """0, or 1 when a callback failed while running (the graph survived it, the run did not
-        pass) or the recording lost messages (refused topics, a full queue, a failing disk)."""
+        pass), the recording lost messages (refused topics, a full queue, a failing disk) or the
+        played bag had corrupt chunks (skipped and warned of: the run saw less than the bag held)."""
         lost = self.recorder is not None and (self.recorder.errors or self.recorder.dropped)
-        return 1 if self.callback_errors or lost else 0
+        damaged = self.player is not None and self.player.read_stats.skipped_chunks
+        return 1 if self.callback_errors or lost or damaged else 0
 
 
 def _check(config: RunConfig) -> None:
