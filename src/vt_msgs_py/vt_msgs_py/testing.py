@@ -43,3 +43,22 @@ def plain_fields(msg: Any) -> Any:
             return msg.tolist()
         return [plain_fields(m) for m in msg] if isinstance(msg, (list, tuple)) else msg
     return {k: plain_fields(getattr(msg, k)) for k in slots if not k.startswith('_') and not k.isupper()}
+
+
+def corrupt_first_chunk(recording: Path, copy: Path) -> Any:
+    """Copy one ``.mcap`` file and flip a byte in the middle of its first chunk's records (a
+    damaged disk or transfer); returns that chunk's index record (its offset, time span, size)."""
+    import shutil
+
+    from mcap.reader import make_reader
+
+    copy.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(recording, copy)
+    with open(copy, 'rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None, f'{recording}: no summary to find its chunks by'
+    first = min(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    data = bytearray(copy.read_bytes())
+    data[first.chunk_start_offset + first.chunk_length // 2] ^= 0xFF
+    copy.write_bytes(bytes(data))
+    return first

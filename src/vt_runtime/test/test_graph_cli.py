@@ -169,19 +169,12 @@ def test_a_stop_signal_finishes_the_recording_like_ctrl_c(tmp_path: Path, signam
 
 def test_a_played_bag_with_a_corrupt_chunk_fails_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The chunk is skipped (the rest plays), but the run saw less than the bag held: exit 1, said."""
-    import shutil
     import warnings
 
-    from mcap.reader import make_reader
+    from vt_msgs_py.testing import corrupt_first_chunk
 
     copy = tmp_path / 'damaged' / 'sample_0.mcap'
-    copy.parent.mkdir()
-    shutil.copy(SAMPLE / 'sample_0.mcap', copy)
-    with open(copy, 'rb') as f:
-        bad = min(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
-    data = bytearray(copy.read_bytes())
-    data[bad.chunk_start_offset + bad.chunk_length // 2] ^= 0xFF
-    copy.write_bytes(bytes(data))
+    corrupt_first_chunk(SAMPLE / 'sample_0.mcap', copy)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')  # the skip's own warning (test_player checks it)
         code = main(['run', str(_graph(tmp_path)), '--bag', str(copy), '--record', str(tmp_path / 'rec'),

@@ -140,20 +140,11 @@ def test_an_empty_bag_is_done_at_once(tmp_path: Path) -> None:
 
 def test_a_corrupt_chunk_of_the_played_bag_is_skipped_and_counted(sample: Path, tmp_path: Path) -> None:
     """One flipped byte in a copy of the sample costs that chunk's messages, not the rest of the replay."""
-    import shutil
-
-    from mcap.reader import make_reader
-
     from vt_msgs_py.bag import BagCorruptChunkWarning
+    from vt_msgs_py.testing import corrupt_first_chunk
 
     copy = tmp_path / 'damaged' / 'sample_0.mcap'
-    copy.parent.mkdir()
-    shutil.copy(sample / 'sample_0.mcap', copy)
-    with open(copy, 'rb') as f:
-        bad = min(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
-    data = bytearray(copy.read_bytes())
-    data[bad.chunk_start_offset + bad.chunk_length // 2] ^= 0xFF
-    copy.write_bytes(bytes(data))
+    bad = corrupt_first_chunk(sample / 'sample_0.mcap', copy)
     ex = Executor()
     recorder = Recorder(ex, tmp_path / 'rec')
     player = Player(ex, copy, recorder=recorder)
