@@ -109,6 +109,22 @@ def test_a_failing_robot_command_is_counted_holds_and_aborts_the_episode(make_gr
         assert poses[-1][1][0][0] == pytest.approx(START_MM_AA[0] + 0.8 * 5.0 * steps, abs=0.5)
 
 
+def test_failing_streamed_setpoints_abort_the_episode(make_graph, sdk_arm):
+    """Mode 1 streams set_servo_cartesian_aa from a thread: its failures never raise into the control
+    tick, only grow health().failures; three ticks in a row with growth abort the episode."""
+    g = make_graph(zero_service='', policy=plus_x_then_close, execution_mode='sync', backend='xarm_sdk',
+                   xarm_ip='192.168.1.185', xarm_mode=1)
+    assert g.node.backend.connected, g.node.backend_error
+    assert g.start(task='long').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.steps_executed >= 3, 5.0)
+    sdk_arm[0].fail['set_servo_cartesian_aa'] = 1
+    assert g.ex.spin_until(lambda: episode.state.ended, 2.0), episode.summary()
+    assert episode.state.value == 'aborted' and '3 robot commands in a row failed' in episode.reason
+    assert 'set_servo_cartesian_aa() returned code 1' in episode.reason
+    assert episode.safety.counts['backend_error'] == 3 and episode.steps_executed < 10
+
+
 def test_a_schema_the_backend_cannot_execute_is_refused_at_start(tmp_path, urdf_path, sdk_arm):
     with pytest.raises(ConfigError, match="'droid' sends joint_velocity actions .* backend 'xarm_sdk' cannot"):
         Graph(tmp_path, urdf_path, zero_service='', schema='droid', backend='xarm_sdk', xarm_ip='192.168.1.185')
@@ -164,6 +180,34 @@ def test_xarm_ros2_gripper_rate_does_not_make_observations_stale_and_grasp_follo
     assert driver.requests['set_gripper_position'] == 2  # opened at the start, closed from the second chunk
     # the driver keeps publishing drive_joint 0 (open); the state follows what the bridge commanded
     assert seen[0][6] == -1.0 and all(s[6] == s[7] == 1.0 for s in seen[2:])
+
+
+@pytest.mark.parametrize(('service', 'disabled'), [('set_servo_cartesian_aa', True), ('set_gripper_position', True),
+                                                  ('set_servo_cartesian_aa', False)])
+def test_xarm_ros2_refused_commands_abort_the_episode_and_the_grasp_is_not_faked(make_graph, service, disabled):
+    """Both services are off in xarm_ros2's default xarm_user_params.yaml; or the driver answers every
+    setpoint ret 1 (a controller error). Neither may let the episode run to its step budget as
+    ``finished``; an unsent gripper command must not become the observed grasp state."""
+    seen = []
+
+    def policy(obs, index):
+        seen.append(obs['observation/state'].copy())
+        return plus_x_then_close(obs, index)
+
+    g = make_graph(policy=policy, **ROS2)
+    driver = XArmDriver(g, 100.0, tuple(s for s in ALL_SERVICES if not (disabled and s == service)))
+    if not disabled:
+        driver.ret[service] = 1
+    g.ex.spin_for(0.6)
+    assert g.start(task='lift').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.state.ended, 8.0), episode.summary()
+    assert episode.state.value == 'aborted' and '3 robot commands in a row failed' in episode.reason
+    assert f'/xarm/{service}' in episode.reason and episode.steps_executed < 40
+    assert episode.safety.counts['backend_error'] == 3
+    assert all(s[6] == s[7] == -1.0 for s in seen)  # open as measured: the close never went out or was refused
+    g.ex.spin_for(0.5)
+    assert episode.state.value == 'aborted' and episode.safety.counts['backend_error'] == 3
 
 
 def test_xarm_ros2_slow_joint_states_are_warned_about(make_graph, caplog):

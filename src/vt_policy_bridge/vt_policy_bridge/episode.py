@@ -10,9 +10,11 @@ calls :meth:`Episode.tick` from its control timer, the benchmark from its own lo
 5. decode the step against the reference pose, pass it through the safety layer, or hold
    (``server_lost`` when the server is down or failing; a plain wait otherwise);
 6. end at the step budget, when the arm has held longer than ``max_hold_s``, or (aborted) when
-   ``max_backend_failures`` robot commands in a row failed (the safety layer counts each one as
-   ``backend_error`` and holds; a gripper fault or a disabled service must not leave the episode
-   ``running`` while nothing reaches the arm).
+   ``max_backend_failures`` ticks in a row had a failed robot command (the safety layer counts each
+   one as ``backend_error`` and holds; a gripper fault or a disabled service must not leave the
+   episode ``running`` while nothing reaches the arm). A command fails when the backend raises, or,
+   for setpoints streamed from the backend's timer or thread, when its ``health()`` failure count
+   grew since the last tick (checked first each tick; that tick then holds).
 
 The reference of delta actions is the last commanded target, re-anchored to the measured pose
 after every hold (``delta_reference: commanded``), or always the measured pose and joints
@@ -123,7 +125,7 @@ class Episode:
         self.worker.drain()
         self.state = EpisodeState.RUNNING
         self.started_ns = now_ns
-        self.safety.consecutive_failures = 0
+        self.safety.reset_failures()
         self._reanchor = True
 
     def end(self, state: EpisodeState, reason: str, now_ns: int) -> None:
@@ -142,6 +144,9 @@ class Episode:
             return
         while (outcome := self.worker.poll()) is not None:
             self._on_outcome(outcome)
+        if self.safety.check_backend(now_ns):
+            self._command_failed(now_ns)
+            return
         try:
             robot = self.builder.robot(now_ns)
         except StaleObservationError as exc:
@@ -226,6 +231,16 @@ class Episode:
             self.end(EpisodeState.ABORTED, f'held for more than {self.config.max_hold_s:g} s ({self.last_hold})',
                      now_ns)
 
+    def _command_failed(self, now_ns: int) -> None:
+        """A robot command failed (counted, the arm held by the safety layer): abort after too many in a row."""
+        failures = self.safety.consecutive_failures
+        self.last_hold = self.safety.last_backend_error
+        if failures >= self.config.max_backend_failures:
+            self.end(EpisodeState.ABORTED, f'{failures} robot commands in a row failed: '
+                     f'{self.safety.last_backend_error}', now_ns)
+            return
+        self._held(now_ns)
+
     def _execute(self, step: np.ndarray, robot: RobotSnapshot, now_ns: int) -> None:
         arm = {n: robot.joints[n] for n in self.builder.arm_joints if n in robot.joints}
         if self._reanchor or self.config.delta_reference == 'measured':
@@ -239,14 +254,10 @@ class Episode:
         command = self.decoder.decode(step, self._reference, self._reference_joints)
         sent = self.safety.send(command, arm, now_ns)
         if sent is None:
-            failures = self.safety.consecutive_failures
-            if failures:
-                self.last_hold = self.safety.last_backend_error
-            if failures >= self.config.max_backend_failures:
-                self.end(EpisodeState.ABORTED, f'{failures} robot commands in a row failed: '
-                         f'{self.safety.last_backend_error}', now_ns)
-                return
-            self._held(now_ns)
+            if self.safety.consecutive_failures:
+                self._command_failed(now_ns)
+            else:
+                self._held(now_ns)
             return
         self._held_since = None
         if sent.gripper_closure is not None:

@@ -20,7 +20,7 @@ joint_limit         joint target outside [lower + margin, upper - margin], or a 
 stale_observation   an input older than its limit                                    hold
 server_lost         no chunk because the policy server is unreachable or failing     hold
 backend_error       the backend raised :class:`BackendError` for a pose, joint or    hold
-                    gripper command (a controller fault, a failing service)
+                    gripper command, or its ``health()`` failures grew in a tick
 ==================  ===============================================================  ==========
 
 A refused command or a hold calls the backend's ``hold()``; the e-stop calls ``stop()`` at
@@ -30,11 +30,9 @@ actually sent after clamping (``None`` when nothing was). A failing robot comman
 lets the episode end after a few in a row (the gripper goes first, so a failing gripper leaves the
 arm where it was instead of moving it without its grasp).
 
-The joint move of a pose target is predicted once per step (converged damped least squares from
-the measured joints, :meth:`EeKinematics.predict_joint_step`) and judged twice: against the
-per-step joint bound (near the wrist singularity a 0.15 rad rotation needs 0.55 rad of joint
-move, 5.5 rad/s at 10 Hz) and against the limit band. Only a step that has to be scaled is
-predicted again (a few times: the move grows faster than linearly near a singularity).
+The joint move of a pose target is predicted once per step (:meth:`EeKinematics.predict_joint_step`)
+and judged against the per-step joint bound (near the wrist singularity a 0.15 rad rotation needs
+0.55 rad, 5.5 rad/s at 10 Hz) and the limit band; only a step that has to be scaled is predicted again.
 """
 
 from __future__ import annotations
@@ -146,6 +144,7 @@ class SafetyLayer:
         self.consecutive_failures = 0
         #: the last robot command error ('' before the first)
         self.last_backend_error = ''
+        self._failures_seen = 0  # the backend's health().failures already counted (check_backend)
 
     # --- bookkeeping --------------------------------------------------------------------------------
     def _intervene(self, reason: str, detail: str, stamp_ns: int) -> None:
@@ -155,10 +154,8 @@ class SafetyLayer:
             self.on_intervention(Intervention(reason, detail, stamp_ns))
 
     def anchor(self, pose: Pose | None, joints: Mapping[str, float] | None, new_episode: bool = False) -> None:
-        """Set the reference of the per-step limits to the measured robot (episode start, after a hold).
-
-        :param new_episode: also forget the last gripper command, so the first step sends it.
-        """
+        """Set the reference of the per-step limits to the measured robot (episode start, after a hold);
+        ``new_episode`` also forgets the last gripper command, so the first step sends it."""
         self._last_pose = pose
         self._last_joints = dict(joints) if joints is not None else None
         if new_episode:
@@ -181,8 +178,7 @@ class SafetyLayer:
         The latch holds even when the stop could not be sent: the operator must hear that (the
         e-stop service answers ``success: False``), and nothing may move the arm afterwards.
 
-        :returns: what the backend's ``stop()`` returned: ``None``, or a future of the controller's
-            answer (xarm_ros2's ``set_state`` call).
+        :returns: the backend's ``stop()`` result: ``None``, or a future of the controller's answer.
         :raises BackendError: the stop command could not be sent (counted under ``backend_error``).
         """
         try:
@@ -200,6 +196,21 @@ class SafetyLayer:
         if self.estopped:
             self.backend.clear_stop()
         self.estopped = False
+
+    def reset_failures(self) -> None:
+        """Start a new count (episode start): earlier faults of the backend are not this episode's."""
+        self.consecutive_failures = 0
+        self._failures_seen = self.backend.health().failures
+
+    def check_backend(self, stamp_ns: int) -> bool:
+        """Once per tick: new ``health().failures`` (streamed setpoints, service answers: never raised into
+        :meth:`send`) are a failed command (counted, held, gripper re-sent next); True then (caller holds)."""
+        health = self.backend.health()
+        if health.failures <= self._failures_seen:
+            return False
+        self._gripper_sent = None
+        self._command_failed(BackendError(health.last_error or f'{self.backend.name}: a command failed'), stamp_ns)
+        return True
 
     # --- commands ---------------------------------------------------------------------------------------
     def send(self, command: Command, measured_joints: Mapping[str, float], stamp_ns: int) -> SentCommand | None:
@@ -248,7 +259,8 @@ class SafetyLayer:
         return SentCommand(pose, joints, gripper, tuple(clamped), stamp_ns)
 
     def _command_failed(self, exc: BackendError, stamp_ns: int) -> None:
-        """A robot command raised: count it, remember why, hold (the hold itself may fail too)."""
+        """A robot command failed: count it, remember why, hold (the hold itself may fail too); the
+        backend's own count of it is taken as seen, so :meth:`check_backend` does not count it again."""
         self.consecutive_failures += 1
         self.last_backend_error = str(exc)
         self._intervene('backend_error', f'robot command failed ({self.consecutive_failures} in a row): {exc}',
@@ -257,6 +269,7 @@ class SafetyLayer:
             self.backend.hold()
         except BackendError as hold_exc:
             _LOG.error('holding after a failed command failed too: %s', hold_exc)
+        self._failures_seen = self.backend.health().failures
 
     def _clamp_pose(self, pose: Pose, clamped: list[str], stamp_ns: int) -> Pose:
         position, rotation = pose.position.copy(), pose.rotation

@@ -225,9 +225,14 @@ class XArmRos2Backend(RobotBackend):
         return Pose.from_matrix(kinematics.pose({n: v for n, (v, _) in self._joints.items()}))
 
     def send_gripper(self, closure: float) -> None:
+        """``set_gripper_position``; raises when the service is missing, so the bridge neither takes
+        the closure as the grasp state nor considers it sent (a failed answer is counted in
+        :meth:`health`)."""
         self._require_connected()
         pulses = float(np.clip(850.0 * (1.0 - float(closure)), 0.0, 850.0))
-        self._call(self._gripper_client, 'xarm_msgs/srv/GripperMove', pos=pulses, wait=False, timeout=10.0)
+        if self._call(self._gripper_client, 'xarm_msgs/srv/GripperMove', pos=pulses, wait=False,
+                      timeout=10.0) is None:
+            raise BackendError(f'xarm_ros2 backend: {self.last_error}')
 
     def hold(self) -> None:
         self.interpolator.hold(self._now_s())
