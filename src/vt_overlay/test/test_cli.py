@@ -87,3 +87,24 @@ def test_tune_lambda_without_contact_fails_clearly(tmp_path: Path, capsys) -> No
     rig.write_text(RIG.read_text().replace('../urdf/xarm7_vt.urdf', str(URDF)).replace('threshold: 0.05', 'threshold: 5.0'))
     assert main(['tune-lambda', str(SAMPLE), '--rig', str(rig)]) == 1
     assert 'no contact in 1 recording(s)' in capsys.readouterr().err
+
+
+def test_replay_of_an_input_with_a_corrupt_chunk_replays_the_rest_and_fails(tmp_path: Path, capsys) -> None:
+    """The chunk is skipped with a warning naming its bytes; the output holds everything else, but
+    lacks what that chunk held: exit 1, said in the summary."""
+    import warnings
+
+    from vt_msgs_py.bag import bag_info
+    from vt_msgs_py.testing import corrupt_first_chunk
+
+    damaged = tmp_path / 'damaged.mcap'
+    corrupt_first_chunk(SAMPLE / 'sample_0.mcap', damaged)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        code = main(['replay', str(damaged), '--rig', str(RIG), '--variant', 'avg_arrow', '-o', str(tmp_path / 'out'),
+                     '--jobs', '1', '--no-progress'])
+    out = capsys.readouterr().out
+    assert code == 1 and 'FAILED: 1 corrupt chunk(s) of the input skipped' in out
+    assert any('corrupt' in str(w.message) for w in caught)
+    copied = bag_info(tmp_path / 'out').topics['/joint_states'].count
+    assert 0 < copied < bag_info(SAMPLE).topics['/joint_states'].count

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vt_msgs_py.bag import BagMessage, BagWriter, TopicInfo, bag_info, open_bag
+from vt_msgs_py.bag import BagMessage, BagWriter, ReadStats, TopicInfo, bag_info, open_bag
 from vt_msgs_py.errors import BagError, ConfigError
 from vt_msgs_py.typestore import serialize
 from vt_overlay.frame_stream import (
@@ -83,6 +83,8 @@ class ReplayStats:
     max_pending: int = 0
     #: recorded overlay topics left out of the copy (replaced by this replay's rendering) -> messages
     replaced: dict[str, int] = dataclasses.field(default_factory=dict)
+    #: corrupt chunks of the input skipped (warned of with their byte range): the output lacks their messages
+    skipped_chunks: int = 0
 
 
 def input_name(path: Path) -> str:
@@ -134,7 +136,8 @@ class Replayer:
         try:
             for writer in writers.values():
                 self._declare(writer)
-            for msg, frame in self.stream.release(self._counted(open_bag(self.job.input, self._copied))):
+            read = ReadStats()
+            for msg, frame in self.stream.release(self._counted(open_bag(self.job.input, self._copied, stats=read))):
                 for writer in writers.values():
                     writer.write_raw(msg.topic, msg.msgtype, msg.data, msg.log_time_ns, msg.publish_time_ns)
                 if frame is not None:
@@ -143,6 +146,7 @@ class Replayer:
             for writer in writers.values():
                 writer.finish()
         self.stats.max_pending = self.stream.max_pending
+        self.stats.skipped_chunks = read.skipped_chunks
         self.stats.failures += self.stream.failures.total()
         self.stats.reasons.update(self.stream.failures)
         if self.picker is not None:

@@ -103,7 +103,9 @@ def _summarize(stats: list[ReplayStats]) -> None:
         sys.stdout.write(
             f'{s.input}: {s.messages} messages, {s.frames} frames rendered: {s.drawn} drawn, {s.markers_only} markers only,'
             f' {s.unchanged} unchanged, {s.failures} failures' + (f' ({reasons})' if reasons else '')
-            + (f'; recorded overlays replaced, not copied: {replaced}' if replaced else '') + '\n'
+            + (f'; recorded overlays replaced, not copied: {replaced}' if replaced else '')
+            + (f'; FAILED: {s.skipped_chunks} corrupt chunk(s) of the input skipped (see the warnings)'
+               if s.skipped_chunks else '') + '\n'
         )
 
 
@@ -129,4 +131,4 @@ def run(args: argparse.Namespace) -> int:
             why = (f'no sample frame of camera {first.preview_camera!r} could be drawn' if first.preview_camera else
                    f'none of the rig cameras {[c.name for c in load_rig(cfg.rig).cameras]} has frames there')
             _log.warning('--preview: %s in %s: %s not written', why, first.input, cfg.preview)
-    return 0
+    return 1 if any(s.skipped_chunks for s in stats) else 0  # the outputs lack what those chunks held
