@@ -22,7 +22,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-import struct
 from collections.abc import Iterable, Iterator
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -31,22 +30,18 @@ from typing import Any
 
 from mcap.writer import LIBRARY_IDENTIFIER
 from rosbags.interfaces import Qos
-from rosbags.serde import SerdeError
-from rosbags.typesys.base import TypesysError
 
 from vt_msgs_py.bag.diskfile import DiskFile
 from vt_msgs_py.bag.mcap_writer import McapWriter
 from vt_msgs_py.bag.metadata import (
     BagMetadata,
-    FileInformation,
-    TopicMetadata,
     metadata_to_dict,
     write_metadata,
 )
-from vt_msgs_py.bag.qos import default_qos, dump_yaml, qos_to_yaml
-from vt_msgs_py.bag.schema import TopicSchema, checked_stamp, is_generated, is_jazzy, jazzy_schema
+from vt_msgs_py.bag.qos import dump_yaml
+from vt_msgs_py.bag.schema import TopicSchema, checked_stamp, jazzy_schema
+from vt_msgs_py.bag.topic_table import TopicTable
 from vt_msgs_py.errors import BagError
-from vt_msgs_py.typestore import typestore
 
 DEFAULT_CHUNK_SIZE = 2**20  # bytes; mcap's own default
 _COMPRESSION = {'zstd': 'zstd', 'lz4': 'lz4', 'none': '', '': ''}  # our name -> MCAP's
@@ -58,18 +53,6 @@ try:
     _VERSION = version('vt_msgs_py')
 except PackageNotFoundError:  # running from a source tree that was never installed
     _VERSION = '0'
-
-
-class _Topic:
-    """A declared topic: its channel and what metadata.yaml will say about it."""
-
-    def __init__(self, channel_id: int, msgtype: str, qos: tuple[Qos, ...], type_hash: str, jazzy: bool) -> None:
-        self.channel_id = channel_id
-        self.msgtype = msgtype
-        self.qos = qos
-        self.type_hash = type_hash
-        self.jazzy = jazzy  # the schema is the typestore's: serialized messages fit it
-        self.count = 0
 
 
 class BagWriter:
@@ -126,8 +109,8 @@ class BagWriter:
         self._saved = 0  # messages in the chunks the OS has taken
         self._good_end = 0  # file offset after the last of those chunks
         self._mcap: McapWriter | None = None
-        self._topics: dict[str, _Topic] = {}
-        self._schemas: dict[TopicSchema, int] = {}  # one schema record per distinct definition
+        self._table = TopicTable(self.path)
+        self._topics = self._table.topics
         self._chunk_bytes = 0
         self._chunk_min: int | None = None
         self._chunk_max = 0
@@ -171,8 +154,8 @@ class BagWriter:
         that recording's schema, ``schema=bag_info(source).topics[topic].schema``: its bytes follow
         the source's definition, which for another distro's bag is not Jazzy's (a Humble
         ``sensor_msgs/Range`` has no ``variance``), and a type rosbags cannot describe (service
-        events) is recorded from it too. Such a topic takes only raw copies, unless its schema is
-        exactly the typestore's.
+        events) is recorded from it too. Such a topic takes only raw copies, unless its schema has
+        the typestore's layout (:mod:`vt_msgs_py.bag.topic_table`).
 
         :param topic: topic name, e.g. ``'/vt/taxels'``.
         :param msgtype: ROS 2 type, e.g. ``'vt_msgs/msg/TaxelArray'``: known to the typestore,
@@ -192,32 +175,10 @@ class BagWriter:
                     f'{self.path}: topic {topic!r} is {known.msgtype}, cannot also write {msgtype}'
                 )
             return
-        if schema is None:
-            schema = jazzy_schema(f'{self.path}: ', topic, msgtype)
-            jazzy = True
-        else:
-            if schema.name != msgtype:
-                raise BagError(f'{self.path}: topic {topic!r} is {msgtype}, its schema is of {schema.name!r}')
-            schema = TopicSchema(schema.name, schema.encoding, bytes(schema.data), schema.type_hash)
-            jazzy = is_jazzy(schema)
-            if not schema.type_hash and is_generated(schema):  # our own text without its hash: as if by type
-                schema = jazzy_schema('', topic, msgtype)
+        recorded, jazzy = self._table.schema_for(topic, msgtype, schema)
         self.open()
         assert self._mcap is not None
-        if qos is None:
-            profiles: tuple[Qos, ...] = (default_qos(),)
-        elif isinstance(qos, Qos):
-            profiles = (qos,)
-        else:
-            profiles = tuple(qos)
-        key = schema._replace(type_hash='')
-        schema_id = self._schemas.get(key)
-        if schema_id is None:
-            schema_id = self._mcap.register_schema(schema.name, schema.encoding, schema.data)
-            self._schemas[key] = schema_id
-        metadata = {'offered_qos_profiles': qos_to_yaml(profiles), 'topic_type_hash': schema.type_hash}
-        channel_id = self._mcap.register_channel(topic, 'cdr', schema_id, metadata)
-        self._topics[topic] = _Topic(channel_id, msgtype, profiles, schema.type_hash, jazzy)
+        self._table.register(self._mcap, topic, msgtype, qos, recorded, jazzy)
 
     @staticmethod
     def check_recordable(topic: str, msgtype: str) -> None:
@@ -260,26 +221,7 @@ class BagWriter:
         :raises BagError: naming the bag and topic, when ``msg`` does not serialize as ``msgtype``,
             or the topic was declared with a source bag's schema that is not the typestore's.
         """
-        msgtype = msgtype or getattr(msg, '__msgtype__', None)
-        if not msgtype:
-            raise ValueError(f'{topic}: cannot tell the type of {type(msg).__name__}; pass msgtype')
-        declared = self._topics.get(topic)
-        if declared is not None and not declared.jazzy:
-            raise BagError(f"{self.path}: {topic}: declared with its source bag's definition of {msgtype}, "
-                           'which is not the typestore\'s: only raw copies (write_raw) can be written to it')
-        try:
-            data = typestore().serialize_cdr(msg, msgtype)
-        except (
-            SerdeError,
-            TypesysError,
-            KeyError,
-            AttributeError,
-            TypeError,
-            ValueError,
-            struct.error,
-        ) as exc:
-            raise BagError(f'{self.path}: {topic}: cannot serialize as {msgtype}: {exc!r}') from None
-        return msgtype, data
+        return self._table.serialize(topic, msg, msgtype)
 
     def write_raw(
         self,
@@ -444,21 +386,7 @@ class BagWriter:
 
     def metadata(self) -> BagMetadata:
         """The metadata.yaml content for what has been written so far."""
-        first = self._first if self._first is not None else 0
-        duration = self._last - first if self._first is not None else 0
-        count = self.message_count
-        return BagMetadata(
-            starting_time_ns=first,
-            duration_ns=duration,
-            message_count=count,
-            topics=tuple(
-                TopicMetadata(name, t.msgtype, 'cdr', t.qos, t.type_hash, t.count)
-                for name, t in self._topics.items()
-            ),
-            relative_file_paths=(self.path.name,),
-            files=(FileInformation(self.path.name, first, duration, count),),
-            custom_data=dict(self._custom),
-        )
+        return self._table.metadata(self._first, self._last, dict(self._custom))
 
     def finish(self) -> None:
         """Close the last chunk, write the summary, close the file, write metadata.yaml.
