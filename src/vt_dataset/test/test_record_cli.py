@@ -75,6 +75,22 @@ def test_record_a_replayed_graph_keeps_the_raw_streams_byte_for_byte(tmp_path: P
     assert (image.width, image.height, image.encoding) == (640, 480, 'rgb8')
 
 
+def test_record_from_a_bag_with_a_corrupt_chunk_records_the_rest_and_fails(tmp_path: Path) -> None:
+    """The played bag's damaged chunk is skipped (warned), the episode holds the rest, exit 1."""
+    from vt_msgs_py.testing import corrupt_first_chunk
+
+    damaged = tmp_path / 'damaged'
+    corrupt_first_chunk(SAMPLE / 'sample_0.mcap', damaged / 'sample_0.mcap')
+    out = tmp_path / 'demos'
+    done = subprocess.run([str(BIN), 'record', str(GRAPH), '--bag', str(damaged), '--task', 'pick up the cube',
+                           '-o', str(out), '--start', '--duration', '2'],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1, done.stderr
+    assert '1 corrupt chunk(s) skipped' in done.stderr
+    recorded = bag_info(out / 'episode_0000').message_count
+    assert 0 < recorded < sum(1 for m in open_bag(SAMPLE) if m.topic in RAW_TOPICS)
+
+
 def _stderr_lines(process: subprocess.Popen) -> queue.Queue:
     lines: queue.Queue = queue.Queue()
 

@@ -70,6 +70,8 @@ class SessionResult:
     ended_by: str | None = None
     #: per episode, messages lost plus recording errors (0: the episode holds everything)
     losses: list[int] = dataclasses.field(default_factory=list)
+    #: corrupt chunks of the played bag (``--bag``) skipped: the episodes lack what they held
+    skipped_chunks: int = 0
 
 
 class Session:
@@ -154,5 +156,6 @@ class Session:
             if self.recorder.recording:
                 self.recorder.stop()
             executor.shutdown()
+        skipped = self.player.read_stats.skipped_chunks if self.player is not None else 0
         return SessionResult(self.graph, self.realtime, list(self.recorder.episodes), list(self.recorder.counts),
-                             executor.callback_errors, interrupted, ended_by, list(self.recorder.losses))
+                             executor.callback_errors, interrupted, ended_by, list(self.recorder.losses), skipped)

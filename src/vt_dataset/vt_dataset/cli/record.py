@@ -85,4 +85,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(f'{folder}\t{count} messages' + (f'\t{lost} LOST (see the log)' if lost else '') + '\n')
     for line in result.callback_errors.summary():
         _LOG.error('%s', line)
-    return 1 if result.callback_errors or any(result.losses) else 0
+    if result.skipped_chunks:
+        _LOG.error('%s: %d corrupt chunk(s) skipped (see the warnings): the episodes lack what they held',
+                   config.bag, result.skipped_chunks)
+    return 1 if result.callback_errors or any(result.losses) or result.skipped_chunks else 0
