@@ -23,7 +23,6 @@ from vt_runtime.graph import load_graph, node_entry_points
 
 GRAPHS = sorted((REPO / 'config' / 'graph').glob('*.yaml'))
 #: graphs known to be miswired, with why; strict: the test fails as soon as one is fixed, so the mark goes too
-KNOWN_BROKEN: dict[str, str] = {}  # graph file name -> why it is expected to fail (none now)
 CAMERA_TYPES = ('sensor_msgs/msg/Image', 'sensor_msgs/msg/CompressedImage', 'sensor_msgs/msg/CameraInfo')
 #: a scale file that exists, for a driver whose lab scale file is not in the checkout
 SAMPLE_SCALE = REPO / 'data' / 'sample' / 'scale.yaml'
@@ -79,9 +78,7 @@ def test_every_graph_file_is_checked() -> None:
     assert {p.name for p in GRAPHS} >= {'robot.yaml', 'sim_demo.yaml', 'replay_sample.yaml'}
 
 
-@pytest.mark.parametrize('path', [pytest.param(p, marks=pytest.mark.xfail(reason=KNOWN_BROKEN[p.name], raises=AssertionError,
-                                                                    strict=True))
-                                  if p.name in KNOWN_BROKEN else p for p in GRAPHS], ids=[p.name for p in GRAPHS])
+@pytest.mark.parametrize('path', GRAPHS, ids=[p.name for p in GRAPHS])
 def test_subscribed_camera_topics_have_a_source(path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(REPO)  # graph parameters are relative to the checkout root
     assert graph_problems(path) == []
