@@ -20,6 +20,8 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- From pip (requirements/robot.txt): numba (with its llvmlite), which compiles the per-frame
+       arithmetic (vt_overlay/kernels.py). Ubuntu's python3-numba is older than the tested pin. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -21,10 +21,11 @@ import numpy as np
 
 from vt_msgs_py.convert import TaxelFrame
 from vt_msgs_py.errors import VtError
-from vt_overlay.camera_model import CameraModel
+from vt_overlay.camera_model import MAX_PIXEL, MIN_DEPTH_M, CameraModel
 from vt_overlay.canvas import DRAWABLE, Canvas, clamp
 from vt_overlay.geometry import inverse
 from vt_overlay.joint_tracker import JointTracker
+from vt_overlay.kernels import project_points, warm_up
 from vt_overlay.kinematics import FrameSet, JointStateError, RobotModel
 from vt_overlay.renderers import FrameView, RenderSettings, render
 from vt_overlay.rig import BinbarsConfig, CameraConfig, Rig
@@ -68,6 +69,8 @@ class FrameStatus:
 
 
 _DRAWN = FrameStatus(True)
+#: the kernel's "no readings" (markers only): its loops skip the readings
+_NO_READINGS = np.zeros((0, 0, 3))
 
 
 def grid_batches(rows: int | None, cols: int | None) -> tuple[list[np.ndarray], tuple[np.ndarray, np.ndarray]] | None:
@@ -83,10 +86,10 @@ def grid_batches(rows: int | None, cols: int | None) -> tuple[list[np.ndarray], 
     return batches, (a[same], b[same])
 
 
-def neighbour_diff(positions: np.ndarray, rows: int | None, cols: int | None) -> np.ndarray:
-    """(K, N) rows e_a - e_b for the taxel pairs whose markers can come closest on screen.
+def neighbour_pairs(positions: np.ndarray, rows: int | None, cols: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of :attr:`FrameView.uv` (taxel tails: row ``2 i``) of the taxel pairs whose markers can come closest on screen.
 
-    Grid neighbours incl. diagonals, else all pairs; ``diff @ uv`` gives every pair's offset.
+    Grid neighbours incl. diagonals, else all pairs: two (K,) int64 arrays.
     """
     n = len(positions)
     if rows is None or cols is None:
@@ -98,12 +101,9 @@ def neighbour_diff(positions: np.ndarray, rows: int | None, cols: int | None) ->
             for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
                 if 0 <= r + dr < rows and 0 <= c + dc < cols:
                     pairs.append((i, (r + dr) * cols + c + dc))
-        arr = np.array(pairs, dtype=np.intp).reshape(-1, 2)
+        arr = np.array(pairs, dtype=np.int64).reshape(-1, 2)
         a, b = arr[:, 0], arr[:, 1]
-    diff = np.zeros((len(a), n))
-    diff[np.arange(len(a)), a] = 1.0
-    diff[np.arange(len(a)), b] = -1.0
-    return diff
+    return np.ascontiguousarray(2 * a, dtype=np.int64), np.ascontiguousarray(2 * b, dtype=np.int64)
 
 
 class _CameraState:
@@ -147,7 +147,7 @@ class OverlayEngine:
         self._axes_t = np.stack([pad.axes.T for pad in rig.sensor.pads])
         self._axes_identity = bool((self._axes_t == np.eye(3)).all())
         self._all_pads = np.ones(len(self.pad_names), dtype=bool)
-        self._pair_diff = neighbour_diff(rig.sensor.positions, rig.sensor.rows, rig.sensor.cols)
+        self._pairs = neighbour_pairs(rig.sensor.positions, rig.sensor.rows, rig.sensor.cols)
         self._batches = grid_batches(rig.sensor.rows, rig.sensor.cols)
         self._geometry_cache: tuple[tuple[float, float], tuple[np.ndarray, np.ndarray]] | None = None
         self._readings_cache: tuple[TaxelFrame, tuple[np.ndarray | None, np.ndarray, str]] | None = None
@@ -157,6 +157,7 @@ class OverlayEngine:
         self.robot: RobotModel | None = None
         if robot is not None:
             self.set_robot(robot)
+        warm_up()  # the kernels compile (or load) now, not at the first camera frame
 
     @property
     def settings(self) -> OverlaySettings:
@@ -302,7 +303,8 @@ class OverlayEngine:
                     if has[k]:
                         raw[k] = frame.readings[frame.pads.index(name)]
             # normalized frames are within [-1, 1] (taxels_to_numpy checks it): only map the axes
-            readings = raw if self._axes_identity else np.matmul(raw, self._axes_t)
+            # (C-contiguous float64, as the projection kernel is compiled for: no copy when it already is)
+            readings = np.ascontiguousarray(raw if self._axes_identity else np.matmul(raw, self._axes_t), dtype=float)
             missing = [name for k, name in enumerate(self.pad_names) if not has[k]]
             reason = f'pads {missing} missing from the taxel frame (it has {list(frame.pads)})' if missing else ''
             result = (readings, has, reason)
@@ -337,14 +339,16 @@ class OverlayEngine:
         """
         s = self.settings
         template, offsets = self._geometry(s.sigma, s.lambda_)
-        pts = template if readings is None else template + np.matmul(offsets, readings)
         base_m_pad = np.matmul(placements[self._pad_rows], self._link_m_pad)
-        if model.distortion_model == 'none':  # K folded into the chain: one product per pad (output bounded)
-            uv, ok, all_ok = model.project_projective(pts, np.matmul(self._km(camera, model, placements), base_m_pad))
+        if model.distortion_model == 'none':  # K folded into the chain: one product per pad, then the kernel
+            km = np.matmul(self._km(camera, model, placements), base_m_pad)
+            uv, ok, all_ok = project_points(template, offsets, _NO_READINGS if readings is None else readings, km,
+                                            MIN_DEPTH_M, MAX_PIXEL)
         else:
+            pts = template if readings is None else template + np.matmul(offsets, readings)
             uv, ok, all_ok = model.project_frames_checked(pts, np.matmul(self.cam_M_base(camera, placements), base_m_pad))
             clamp(uv)  # culled points' coordinates are finite but unbounded: keep the fixed-point int32 in range
-        return FrameView(self._pad_tuple, self._colors, uv, ok, readings, has, all_ok, self._pair_diff, self._batches)
+        return FrameView(self._pad_tuple, self._colors, uv, ok, readings, has, all_ok, self._pairs, self._batches)
 
     def project_pad_points(self, camera: str, width: int, height: int, stamp_ns: int,
                            points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 
 from vt_overlay.canvas import Box, box_of
+from vt_overlay.kernels import min_pair_distance
 from vt_overlay.rig import BinbarsConfig
 
 
@@ -54,8 +55,9 @@ class FrameView:
     has_reading: np.ndarray
     #: every point of every pad is valid (the common case: renderers skip masking).
     all_ok: bool = True
-    #: (K, N) differences of neighbouring taxels (+1/-1 rows), for the overlap test of markers.
-    pair_diff: np.ndarray | None = None
+    #: rows of :attr:`uv` (taxel tails) of the neighbouring taxels whose markers can come closest on
+    #: screen, as two (K,) int64 arrays, for the overlap test of markers.
+    pairs: tuple[np.ndarray, np.ndarray] | None = None
     #: grid layouts: taxel -> batch (r % 2, c % 2), and the pairs that share a batch.
     batches: tuple[list[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
     taxel_uv: np.ndarray = dataclasses.field(init=False)  # (P, N, 2)
@@ -103,11 +105,10 @@ class FrameView:
     def spacing(self) -> np.ndarray:
         """(P,) smallest on-screen distance between neighbouring taxels of each pad, pixels (computed once)."""
         if self._spacing is None:
-            if self.pair_diff is None or len(self.pair_diff) == 0:
+            if self.pairs is None or len(self.pairs[0]) == 0:
                 self._spacing = np.full(len(self.names), np.inf)
             else:
-                d = np.matmul(self.pair_diff, self.taxel_uv)  # (P, K, 2): one product for every pair of every pad
-                self._spacing = np.minimum.reduce(np.hypot(d[..., 0], d[..., 1]), axis=1)
+                self._spacing = min_pair_distance(self.uv, *self.pairs)
             self._spacing_list = self._spacing.tolist()
         return self._spacing
 
