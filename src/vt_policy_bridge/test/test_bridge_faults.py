@@ -183,7 +183,7 @@ def test_xarm_ros2_gripper_rate_does_not_make_observations_stale_and_grasp_follo
 
 
 @pytest.mark.parametrize(('service', 'disabled'), [('set_servo_cartesian_aa', True), ('set_gripper_position', True),
-                                                  ('set_servo_cartesian_aa', False)])
+                                                  ('set_servo_cartesian_aa', False), ('set_gripper_position', False)])
 def test_xarm_ros2_refused_commands_abort_the_episode_and_the_grasp_is_not_faked(make_graph, service, disabled):
     """Both services are off in xarm_ros2's default xarm_user_params.yaml; or the driver answers every
     setpoint ret 1 (a controller error). Neither may let the episode run to its step budget as

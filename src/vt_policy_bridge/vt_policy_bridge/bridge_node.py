@@ -146,6 +146,9 @@ class BridgeNode:
         self.builder = ObservationBuilder(self.schema, self.kinematics, p.arm_joints, p.gripper_joint,
                                           p.gripper_closed_position, p.gripper_max_age_ms,
                                           commanded_gripper=not self.backend.reports_gripper)
+        if not self.backend.reports_gripper:  # the grasp state: what the controller accepted
+            builder = self.builder
+            self.backend.gripper_listener = lambda closure: builder.gripper_commanded(closure, self.ctx.now_ns())
         self.safety = SafetyLayer(self.backend, node_setup.safety_limits(p), self.kinematics.limits, self.kinematics,
                                   self._on_intervention)
         if self.backend.publishes_joint_states:

@@ -10,7 +10,8 @@ calls :meth:`Episode.tick` from its control timer, the benchmark from its own lo
 5. decode the step against the reference pose, pass it through the safety layer, or hold
    (``server_lost`` when the server is down or failing; a plain wait otherwise);
 6. end at the step budget, when the arm has held longer than ``max_hold_s``, or (aborted) when
-   ``max_backend_failures`` ticks in a row had a failed robot command (the safety layer counts each
+   ``max_backend_failures`` robot commands failed with none gone through between them (see
+   :meth:`~vt_policy_bridge.safety.SafetyLayer.check_backend`; the safety layer counts each
    one as ``backend_error`` and holds; a gripper fault or a disabled service must not leave the
    episode ``running`` while nothing reaches the arm). A command fails when the backend raises, or,
    for setpoints streamed from the backend's timer or thread, when its ``health()`` failure count
@@ -260,8 +261,6 @@ class Episode:
                 self._held(now_ns)
             return
         self._held_since = None
-        if sent.gripper_closure is not None:
-            self.builder.gripper_commanded(sent.gripper_closure, now_ns)
         if sent.pose is not None:
             self._reference = sent.pose
         if sent.joints is not None:

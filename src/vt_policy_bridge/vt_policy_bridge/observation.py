@@ -162,7 +162,7 @@ class ObservationBuilder:
                 'be stale (xarm_ros2: launch with report_type:=dev for 100 Hz)')
 
     def gripper_commanded(self, closure: float, stamp_ns: int) -> None:
-        """The bridge sent this gripper closure (0 open .. 1 closed); the grasp state with ``commanded_gripper``."""
+        """The controller accepted this gripper closure (0 open .. 1 closed): the grasp state with ``commanded_gripper``."""
         self._commanded = float(closure)
 
     def reset(self) -> None:

@@ -140,8 +140,10 @@ class SafetyLayer:
         self._last_pose: Pose | None = None
         self._last_joints: dict[str, float] | None = None
         self._gripper_sent: float | None = None
-        #: robot commands that failed in a row (reset by the next one that goes through)
+        #: robot commands that failed in a row (reset once a command is known to have gone through:
+        #: see :meth:`check_backend`)
         self.consecutive_failures = 0
+        self._unconfirmed = False  # a command was sent whose success is not known yet
         #: the last robot command error ('' before the first)
         self.last_backend_error = ''
         self._failures_seen = 0  # the backend's health().failures already counted (check_backend)
@@ -200,14 +202,24 @@ class SafetyLayer:
     def reset_failures(self) -> None:
         """Start a new count (episode start): earlier faults of the backend are not this episode's."""
         self.consecutive_failures = 0
+        self._unconfirmed = False
         self._failures_seen = self.backend.health().failures
 
     def check_backend(self, stamp_ns: int) -> bool:
         """Once per tick: new ``health().failures`` (streamed setpoints, service answers: never raised into
-        :meth:`send`) are a failed command (counted, held, gripper re-sent next); True then (caller holds)."""
+        :meth:`send`) are a failed command (counted, held, gripper re-sent next); True then (caller holds).
+
+        A sent command counts as gone through (resetting :attr:`consecutive_failures`) only here, once
+        no failure grew and no answer is pending: a service refusal arrives after :meth:`send` returned,
+        so a command that is re-sent and refused every time still adds up to an abort.
+        """
         health = self.backend.health()
         if health.failures <= self._failures_seen:
+            if self._unconfirmed and health.pending == 0:
+                self.consecutive_failures = 0
+                self._unconfirmed = False
             return False
+        self._unconfirmed = False
         self._gripper_sent = None
         self._command_failed(BackendError(health.last_error or f'{self.backend.name}: a command failed'), stamp_ns)
         return True
@@ -255,13 +267,14 @@ class SafetyLayer:
         except BackendError as exc:
             self._command_failed(exc, stamp_ns)
             return None
-        self.consecutive_failures = 0
+        self._unconfirmed = True  # gone through once the next check_backend sees no failure for it
         return SentCommand(pose, joints, gripper, tuple(clamped), stamp_ns)
 
     def _command_failed(self, exc: BackendError, stamp_ns: int) -> None:
         """A robot command failed: count it, remember why, hold (the hold itself may fail too); the
         backend's own count of it is taken as seen, so :meth:`check_backend` does not count it again."""
         self.consecutive_failures += 1
+        self._unconfirmed = False
         self.last_backend_error = str(exc)
         self._intervene('backend_error', f'robot command failed ({self.consecutive_failures} in a row): {exc}',
                         stamp_ns)

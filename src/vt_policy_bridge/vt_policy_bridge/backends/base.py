@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -57,10 +57,13 @@ class BackendHealth:
 
     :param failures: calls that failed so far (counted, never raised into the control loop).
     :param last_error: the latest failure, naming the call or service ('' before the first).
+    :param pending: calls sent whose answer has not arrived (service calls): a failure may still
+        come, so the commands sent are not known to have gone through yet.
     """
 
     failures: int = 0
     last_error: str = ''
+    pending: int = 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,12 +98,16 @@ class RobotBackend(abc.ABC):
     #: whether :meth:`send_joint_target` is implemented (DROID-style joint actions)
     supports_joint_targets: ClassVar[bool] = False
     #: whether the gripper joint the robot reports follows :meth:`send_gripper` (xarm_ros2's does not:
-    #: the bridge then takes the grasp state from its own last gripper command)
+    #: the bridge then takes the grasp state from the gripper commands the controller accepted, which
+    #: such a backend reports to :attr:`gripper_listener`)
     reports_gripper: ClassVar[bool] = True
 
     def __init__(self, options: BackendOptions) -> None:
         self.options = options
         self._connected = False
+        #: with ``reports_gripper`` false: called with each closure (0 open .. 1 closed) the controller
+        #: accepted, once its answer arrives (a refused command never becomes the grasp state)
+        self.gripper_listener: Callable[[float], None] | None = None
 
     @property
     def connected(self) -> bool:

@@ -104,6 +104,7 @@ class XArmRos2Backend(RobotBackend):
         self._pending: Any = None
         self._stopped = False
         self.calls = 0
+        self.answered = 0  # calls whose answer (or failure) has arrived
         self.skipped = 0
         self.failures = 0
         self.last_error = ''
@@ -112,7 +113,9 @@ class XArmRos2Backend(RobotBackend):
     def _now_s(self) -> float:
         return self.options.clock_ns() / 1e9
 
-    def _call(self, client: Any, srvtype: str, on_done: Callable[[Any], None] | None = None, **fields: Any) -> Any:
+    def _call(self, client: Any, srvtype: str, on_done: Callable[[Any, bool], None] | None = None,
+              **fields: Any) -> Any:
+        """Send a service request (counted); ``on_done(future, accepted)`` once its answer arrives."""
         if not client.service_is_ready():
             self.failures += 1
             self.last_error = f'{client.srv_name} is not available (enabled in xarm_user_params.yaml?)'
@@ -122,6 +125,7 @@ class XArmRos2Backend(RobotBackend):
         self.calls += 1
 
         def check(done: Any) -> None:
+            self.answered += 1
             error = done.exception()
             ret = getattr(done.result(), 'ret', 0) if error is None else None
             if error is not None or ret != 0:
@@ -129,7 +133,7 @@ class XArmRos2Backend(RobotBackend):
                 self.last_error = f'{client.srv_name}: ' + (str(error) if error is not None else f'ret {ret}')
                 _LOG.warning('%s', self.last_error)
             if on_done is not None:
-                on_done(done)
+                on_done(done, error is None and ret == 0)
 
         future.add_done_callback(check)
         return future
@@ -225,12 +229,18 @@ class XArmRos2Backend(RobotBackend):
         return Pose.from_matrix(kinematics.pose({n: v for n, (v, _) in self._joints.items()}))
 
     def send_gripper(self, closure: float) -> None:
-        """``set_gripper_position``; raises when the service is missing, so the bridge neither takes
-        the closure as the grasp state nor considers it sent (a failed answer is counted in
-        :meth:`health`)."""
+        """``set_gripper_position``; raises when the service is missing. The closure becomes the grasp
+        state (:attr:`gripper_listener`) only once the driver answers ``ret 0``; a refusal is counted
+        in :meth:`health` (the safety layer then re-sends it, and aborts when it keeps failing)."""
         self._require_connected()
-        pulses = float(np.clip(850.0 * (1.0 - float(closure)), 0.0, 850.0))
-        if self._call(self._gripper_client, 'xarm_msgs/srv/GripperMove', pos=pulses, wait=False,
+        closure = float(closure)
+        pulses = float(np.clip(850.0 * (1.0 - closure), 0.0, 850.0))
+
+        def accepted(_: Any, ok: bool) -> None:
+            if ok and self.gripper_listener is not None:
+                self.gripper_listener(closure)
+
+        if self._call(self._gripper_client, 'xarm_msgs/srv/GripperMove', accepted, pos=pulses, wait=False,
                       timeout=10.0) is None:
             raise BackendError(f'xarm_ros2 backend: {self.last_error}')
 
@@ -246,7 +256,7 @@ class XArmRos2Backend(RobotBackend):
         return future
 
     def health(self) -> BackendHealth:
-        return BackendHealth(self.failures, self.last_error)
+        return BackendHealth(self.failures, self.last_error, self.calls - self.answered)
 
     def clear_stop(self) -> None:
         """Re-enable (the setup calls); :raises BackendError: when their services are missing."""
