@@ -75,3 +75,27 @@ def test_accept_counts_the_steps_export_writes_when_the_cameras_start_late(rig_d
     episodes = (tmp_path / 'ds/none/meta/episodes.jsonl').read_text().splitlines()
     assert f'"length": {steps}' in episodes[0]
     assert steps < 30  # the on-time recording's 30 (test_accept_prints_per_task_verdicts_and_writes_csv)
+
+
+def test_a_recording_with_a_corrupt_chunk_is_read_without_it_and_every_verb_exits_1(demos, rig_dir: Path,
+                                                                                    tmp_path: Path, caplog):
+    """The damaged chunk is skipped (warned with its byte offset) and the rest is used, but a dataset
+    or table built without it must not look complete: accept, stats and export exit 1 and name it."""
+    import shutil
+
+    from vt_msgs_py.testing import corrupt_first_chunk
+
+    source = demos['good_cube']
+    damaged = tmp_path / 'damaged'
+    shutil.copytree(source, damaged)
+    (mcap,) = damaged.glob('*.mcap')
+    corrupt_first_chunk(next(source.glob('*.mcap')), mcap)
+    rig = ['--rig', str(rig_dir / 'rig.yaml'), ARM, '--jobs', '1', '--no-progress']
+    assert main(['accept', str(source), *rig]) == 0
+    for verb in (['accept', str(damaged), *rig], ['stats', str(damaged), *rig],
+                 ['export', str(damaged), *rig, '--variant', 'none', '-o', str(tmp_path / 'ds')]):
+        caplog.clear()
+        with pytest.warns(UserWarning, match='corrupt'):
+            assert main(verb) == 1, verb[0]
+        assert any(f'{damaged}: 1 corrupt chunk(s) skipped' in r.getMessage() for r in caplog.records), verb[0]
+    assert main(['validate', str(tmp_path / 'ds/none')]) == 0  # what was left is still a valid dataset

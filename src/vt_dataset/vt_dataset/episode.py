@@ -28,7 +28,7 @@ from vt_dataset.overlay_replay import TaxelSource
 from vt_dataset.sources import StreamConfig, header_stamp_ns, msg_stamp_ns
 from vt_dataset.taskstats import EpisodeSummary
 from vt_dataset.trajectory import Trajectory, control_grid, interpolate_linear, interpolate_rotations
-from vt_msgs_py.bag import bag_info, open_bag
+from vt_msgs_py.bag import ReadStats, bag_info, open_bag
 from vt_msgs_py.convert import TaxelFrame, taxels_to_numpy
 from vt_msgs_py.errors import ConfigError, VtError
 from vt_policy_bridge.contact import contact_wrench
@@ -66,6 +66,8 @@ class EpisodeScan:
     :param wrench: (N, 12) contact wrench of the newest normalized taxel sample at or before each
         tick (NaN where none is fresh), when asked for.
     :param taxel_source: where the taxels were read from (the second pass draws from the same).
+    :param skipped_chunks: corrupt chunks the read skipped (warned, with their byte offsets): the
+        episode lacks what they held, so the verbs that read it exit 1.
     """
 
     source: str
@@ -80,6 +82,7 @@ class EpisodeScan:
     joints: np.ndarray | None = None
     wrench: np.ndarray | None = None
     taxel_source: TaxelSource | None = None
+    skipped_chunks: int = 0
 
     @property
     def kept(self) -> slice:
@@ -221,8 +224,9 @@ def scan_episode(
         topics.add(taxels.topic)
     if streams.ee_pose_topic:
         topics.add(streams.ee_pose_topic)
+    read = ReadStats()
     try:
-        for msg in open_bag(path, topics=topics):
+        for msg in open_bag(path, topics=topics, stats=read):
             if msg.topic in images:
                 images[msg.topic].append(header_stamp_ns(msg.msgtype, msg.data, msg.log_time_ns))
             elif msg.topic == streams.joint_state_topic:
@@ -302,7 +306,13 @@ def scan_episode(
                                f'({(grid[k] - start) / 1e9:.2f} s)')
     joint_matrix = np.stack([at[j] for j in arm_joints], axis=1) if arm_joints else None
     return EpisodeScan(source, task, operator, fps, grid, trajectory, frames, taxels.contact_at(grid, gap),
-                       acceptance, joint_matrix, wrenches, taxel_source)
+                       acceptance, joint_matrix, wrenches, taxel_source, read.skipped_chunks)
+
+
+def damaged(scans: Sequence[EpisodeScan]) -> list[str]:
+    """One line per scanned recording that had corrupt chunks skipped (for the verbs' error log)."""
+    return [f'{s.source}: {s.skipped_chunks} corrupt chunk(s) skipped (see the warnings): the episode lacks '
+            'what they held' for s in scans if s.skipped_chunks]
 
 
 def _pose_sample(ps: Any, log_time_ns: int) -> tuple[int, np.ndarray]:

@@ -29,7 +29,7 @@ from typing import Any
 from tqdm import tqdm
 
 from vt_dataset.acceptance import AcceptanceCriteria
-from vt_dataset.episode import EpisodeScan, scan_episode
+from vt_dataset.episode import EpisodeScan, damaged, scan_episode
 from vt_dataset.errors import DatasetError
 from vt_dataset.frames import RenderReport, render_episode
 from vt_dataset.gripper import GripperConfig
@@ -220,6 +220,9 @@ class ExportSummary:
     failed: list[str]
     report: RenderReport
     tasks: list[str]
+    #: recordings read with corrupt chunks skipped (:func:`~vt_dataset.episode.damaged`): exported
+    #: without what those chunks held
+    damaged: list[str] = dataclasses.field(default_factory=list)
 
 
 def _map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int, desc: str, progress: bool) -> Iterator[Any]:
@@ -296,4 +299,5 @@ def export(paths: Iterable[str | Path], options: ExportOptions, output: str | Pa
             write_meta(root, layout, written, tasks)
         else:
             write_npz_index(root, written, layout.fps)
-    return ExportSummary(roots, [(s.source, i) for i, s in enumerate(chosen)], rejected, failed, report, tasks)
+    return ExportSummary(roots, [(s.source, i) for i, s in enumerate(chosen)], rejected, failed, report, tasks,
+                         damaged(chosen))

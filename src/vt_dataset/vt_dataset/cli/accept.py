@@ -16,7 +16,7 @@ import argparse
 import logging
 
 from vt_dataset.cli.common import add_recording_arguments, expand, options_from
-from vt_dataset.episode import EpisodeScan
+from vt_dataset.episode import EpisodeScan, damaged
 from vt_dataset.export import scan_all
 from vt_dataset.tables import format_table, write_csv
 
@@ -58,7 +58,10 @@ def run(args: argparse.Namespace) -> int:
     scans = [r for r in results if not isinstance(r, str)]
     for failure in (r for r in results if isinstance(r, str)):
         _LOG.error('skipped %s', failure)
+    broken = damaged(scans)
+    for line in broken:
+        _LOG.error('%s', line)
     print(report(scans))  # noqa: T201 - the report is this command's output
     if args.csv:
         write_csv(args.csv, HEADER, episode_rows(scans))
-    return 0 if len(scans) == len(results) else 1
+    return 0 if len(scans) == len(results) and not broken else 1

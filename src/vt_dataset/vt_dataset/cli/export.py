@@ -57,10 +57,12 @@ def run(args: argparse.Namespace) -> int:
         _LOG.info('rejected %s: %s', source, '; '.join(reasons))
     for failure in summary.failed:
         _LOG.error('skipped %s', failure)
+    for line in summary.damaged:
+        _LOG.error('%s', line)
     for reason, count in summary.report.undrawn.most_common():
         _LOG.warning('%d frame(s) without overlay: %s', count, reason)
     for reason, count in summary.report.failures.most_common(10):
         _LOG.warning('%d message(s) the overlay could not use: %s', count, reason)
     for variant, root in summary.roots.items():
         _LOG.info('%s: %d episode(s), %d task(s) -> %s', variant, len(summary.episodes), len(summary.tasks), root)
-    return 0 if not summary.failed else 1
+    return 0 if not summary.failed and not summary.damaged else 1

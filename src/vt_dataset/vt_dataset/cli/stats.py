@@ -19,6 +19,7 @@ import logging
 from pathlib import Path
 
 from vt_dataset.cli.common import add_recording_arguments, expand, options_from
+from vt_dataset.episode import damaged
 from vt_dataset.export import scan_all
 from vt_dataset.tables import format_table, write_csv
 from vt_dataset.taskcorr import CORRELATION_HEADER, correlate, correlation_rows, load_delta_table
@@ -42,7 +43,11 @@ def run(args: argparse.Namespace) -> int:
     results = scan_all(paths, options_from(args), args.jobs, not args.no_progress)
     for failure in (r for r in results if isinstance(r, str)):
         _LOG.error('skipped %s', failure)
-    summaries = [r.summary() for r in results if not isinstance(r, str)]
+    scans = [r for r in results if not isinstance(r, str)]
+    broken = damaged(scans)
+    for line in broken:
+        _LOG.error('%s', line)
+    summaries = [r.summary() for r in scans]
     rows = task_stats(summaries)
     print(format_table(STATS_HEADER, stats_rows(rows), digits=2))  # noqa: T201 - command output
     out = Path(args.output) if args.output else None
@@ -57,4 +62,4 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(CORRELATION_HEADER, correlation_rows(corr)))  # noqa: T201
         if out is not None:
             write_csv(out / 'correlations.csv', CORRELATION_HEADER, correlation_rows(corr))
-    return 0 if len(summaries) == len(results) else 1
+    return 0 if len(summaries) == len(results) and not broken else 1
