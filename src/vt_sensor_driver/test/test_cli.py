@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import subprocess
@@ -18,7 +19,7 @@ from vt_msgs_py.bag import BagTruncatedWarning, BagWriter, bag_info, open_bag
 from vt_msgs_py.convert import numpy_to_taxels, taxels_to_numpy
 from vt_msgs_py.scale_file import load_scale
 from vt_sensor_driver.cli import main as vt_sensor
-from vt_sensor_driver.fake_device import FakeDevice
+from vt_sensor_driver.fake_device import FakeDevice, Faults
 from vt_sensor_driver.protocols import make_parser
 from vt_sensor_driver.transport import SerialTransport
 
@@ -180,11 +181,34 @@ def test_fake_device_cli_prints_its_pty_and_streams(tmp_path: Path) -> None:
         assert len(samples) >= 50
         seqs = [s.seq for s in samples]
         assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # garbage never costs a frame
+        # the device clock runs at real rate by default (once a field inserted into Faults shifted the
+        # CLI's positional arguments and streamed a stalled clock)
+        # (device time is when the fake board sampled: the 300 Hz period plus the host's scheduling jitter)
+        steps = np.diff([s.device_time_us for s in samples])
+        assert (steps > 0).all() and abs(np.median(steps) - 1e6 / 300) < 100, steps
         _, err = process.communicate(timeout=10)
     finally:
         process.kill()
     assert process.returncode == 0
     assert 'garbage_bursts' in err and not os.path.exists(link)
+
+
+def test_fake_device_flags_set_their_own_fault_fields() -> None:
+    from vt_sensor_driver.cli.fake_device import build_parser, faults_from
+
+    defaults = faults_from(build_parser().parse_args([]))
+    assert defaults == Faults()
+    flags = {'--garbage': ('garbage', 0.1), '--garbage-max-bytes': ('garbage_max_bytes', 7),
+             '--bit-flips': ('bit_flips', 0.2), '--drop-bytes': ('drop_bytes', 0.3), '--truncate': ('truncate', 0.4),
+             '--disconnect-every': ('disconnect_every_s', 5.0), '--reconnect': ('reconnect_after_s', 1.5),
+             '--clock-drift-ppm': ('clock_drift_ppm', -80.0), '--clock-scale': ('clock_scale', 0.001),
+             '--latency-jitter': ('latency_jitter_s', 0.002)}
+    for flag, (field, value) in flags.items():
+        given = str(value * 1000 if flag == '--latency-jitter' else value)
+        got = faults_from(build_parser().parse_args([flag, given]))
+        assert got == dataclasses.replace(defaults, **{field: value}), flag
+    got = faults_from(build_parser().parse_args(['--reset-on-reconnect']))
+    assert got == dataclasses.replace(defaults, reset_on_reconnect=True)
 
 
 def _write_bag(path: Path, readings: list[np.ndarray], custom: dict[str, str] | None = None) -> None:

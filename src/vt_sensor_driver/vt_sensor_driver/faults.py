@@ -9,9 +9,11 @@ from __future__ import annotations
 import dataclasses
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class Faults:
     """Fault injection; probabilities are per frame (at most one corruption per frame).
+
+    Keyword-only: a field added later cannot shift a caller's positional values into the wrong faults.
 
     :param garbage: probability of a burst of random bytes before a frame.
     :param garbage_max_bytes: bursts are 1..this many bytes.

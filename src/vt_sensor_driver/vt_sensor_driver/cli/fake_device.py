@@ -23,6 +23,7 @@ import argparse
 import dataclasses
 import sys
 import time
+from typing import TYPE_CHECKING
 
 from vt_sensor_driver.cli._common import (
     add_layout_arguments,
@@ -33,6 +34,9 @@ from vt_sensor_driver.cli._common import (
     probability,
     setup_logging,
 )
+
+if TYPE_CHECKING:
+    from vt_sensor_driver.faults import Faults
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,6 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help='restart seq and device time at 0 after a disconnect (a device reboot)')
     faults.add_argument('--clock-drift-ppm', type=float, default=0.0,
                         help='the device clock runs this many ppm fast (negative: slow)')
+    faults.add_argument('--clock-scale', type=float, default=1.0, metavar='K',
+                        help='device microseconds per real microsecond, on top of the drift: 0.001 sends '
+                             'millis() as device time (a firmware bug), 0 a stalled timer; default 1')
     faults.add_argument('--latency-jitter', type=float, default=0.0, metavar='MS',
                         help='write each frame 0..MS milliseconds after sampling it (USB-like latency jitter)')
     device = parser.add_argument_group('device')
@@ -102,9 +109,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def faults_from(args: argparse.Namespace) -> Faults:
+    """The :class:`Faults` the flags ask for (by field name: a field added to Faults must not shift
+    the others).
+
+    :raises ValueError: a value out of its range.
+    """
+    from vt_sensor_driver.faults import Faults
+
+    return Faults(garbage=args.garbage, garbage_max_bytes=args.garbage_max_bytes, bit_flips=args.bit_flips,
+                  drop_bytes=args.drop_bytes, truncate=args.truncate, disconnect_every_s=args.disconnect_every,
+                  reconnect_after_s=args.reconnect, clock_drift_ppm=args.clock_drift_ppm,
+                  clock_scale=args.clock_scale, reset_on_reconnect=args.reset_on_reconnect,
+                  latency_jitter_s=args.latency_jitter / 1000.0)
+
+
 def main(argv: list[str] | None = None) -> int:
     from vt_msgs_py.errors import VtError
-    from vt_sensor_driver.fake_device import FakeDevice, Faults
+    from vt_sensor_driver.fake_device import FakeDevice
     from vt_sensor_driver.signal_model import BagSignal, SignalModel, parse_press
 
     parser = build_parser()
@@ -113,9 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     names = pad_names(parser, args.pad_names, args.pads)
     config = FakeDeviceConfig(args.protocol, args.pads, args.taxels, names, args.rate, args.duration, args.link)
     try:
-        faults = Faults(args.garbage, args.garbage_max_bytes, args.bit_flips, args.drop_bytes, args.truncate,
-                        args.disconnect_every, args.reconnect, args.clock_drift_ppm, args.reset_on_reconnect,
-                        args.latency_jitter / 1000.0)
+        faults = faults_from(args)
         if args.bag:
             source = BagSignal(args.bag, args.counts_to_microtesla, args.bag_topic, args.loop)
         elif args.press:
