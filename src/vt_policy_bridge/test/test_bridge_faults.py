@@ -246,6 +246,26 @@ def test_xarm_ros2_without_set_mode_does_not_connect_and_the_status_names_it(mak
     assert driver.requests == {}  # neither motion_enable nor set_state(0) went out alone
 
 
+def test_xarm_ros2_connects_by_itself_once_the_driver_services_appear(make_graph):
+    """On ROS the driver's services are discovered a while after both nodes start: the first state tick
+    finds none, and the bridge tries again every CONNECT_RETRY_S, so no start is needed to connect."""
+    from vt_policy_bridge.bridge_node import CONNECT_RETRY_S
+
+    g = make_graph(**ROS2)
+    g.ex.spin_for(0.5)
+    assert not g.node.backend.connected and 'are not available' in g.node.backend_error
+    driver = XArmDriver(g, 100.0, ALL_SERVICES)
+    appeared = g.ex.now_ns()
+    assert g.ex.spin_until(lambda: g.node.backend.connected, CONNECT_RETRY_S + 1.0)
+    assert (g.ex.now_ns() - appeared) / 1e9 <= CONNECT_RETRY_S + 0.2 and g.node.backend_error == ''
+    g.ex.spin_for(0.1)  # the setup calls are answered
+    assert driver.requests == {'motion_enable': 1, 'set_mode': 1, 'set_state': 1}
+    g.node.publish_status()
+    g.ex.spin_for(0.05)
+    assert g.status[-1].backend_connected and g.status[-1].backend_error == ''
+    assert g.start(task='lift').success
+
+
 def test_xarm_ros2_estop_without_set_state_answers_false_but_latches(make_graph):
     g = make_graph(**ROS2)  # no driver: /xarm/set_state does not exist
     answer = g.trigger('/vt/policy/estop')

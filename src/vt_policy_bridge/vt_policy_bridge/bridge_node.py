@@ -58,6 +58,9 @@ STATUS_TOPIC = '/vt/policy/status'
 COMMANDED_POSE_TOPIC = '/vt/policy/commanded_pose'
 INTERVENTION_TOPIC = '/vt/policy/intervention'
 TRIGGER = 'std_srvs/srv/Trigger'
+#: a backend that :attr:`~vt_policy_bridge.backends.base.RobotBackend.retries_connect` is connected again
+#: this often while it is not (xarm_ros2's services appear once ROS discovery has seen the driver)
+CONNECT_RETRY_S = 2.0
 
 
 class BridgeNode:
@@ -80,6 +83,7 @@ class BridgeNode:
         self.episode: Episode | None = None
         self.backend_error = ''
         self._connect_pending = False  # the first state tick connects: a constructor does no I/O (vt-graph check)
+        self._connect_tried_ns: int | None = None
         self.faults = BackendFaults()
         self.lifetime_interventions: dict[str, int] = {}
         self.worker = WorkerPool([PolicyClient(c) for c in node_setup.client_configs(p)], ctx.now_ns)
@@ -169,6 +173,7 @@ class BridgeNode:
             self.log.error(f'backend {self.p.backend}: {exc}', throttle_duration_sec=5.0)
             return False
         self.backend_error = ''
+        self.faults.clear(self.backend)
         return True
 
     def _read_backend(self) -> None:
@@ -218,9 +223,17 @@ class BridgeNode:
             self.builder.on_taxels(msg, self.ctx.now_ns())
 
     def _on_state_tick(self) -> None:
+        now = self.ctx.now_ns()
+        backend = self.backend
         if self._connect_pending:  # once, after construction
             self._connect_pending = False
+            self._connect_tried_ns = now
             self._connect_backend()
+        elif (backend is not None and not backend.connected and backend.retries_connect and self.state != 'estopped'
+              and self._connect_tried_ns is not None and now - self._connect_tried_ns >= CONNECT_RETRY_S * 1e9):
+            self._connect_tried_ns = now
+            if self._connect_backend():
+                self.log.info(f'backend {self.p.backend}: connected')
         self._read_backend()
 
     def _on_control_tick(self) -> None:

@@ -62,13 +62,17 @@ class BackendFaults:
         self._seen = 0
         self._grew_ns = 0
 
+    def clear(self, backend: RobotBackend) -> None:
+        """The backend (re)connected: the faults counted so far were the failed attempts before it."""
+        self._seen, self._grew_ns = backend.health().failures, 0
+
     def shown(self, explicit: str, backend: RobotBackend | None, now_ns: int) -> str:
         if explicit or backend is None:
             return explicit
         health = backend.health()
         if health.failures != self._seen:
             self._seen, self._grew_ns = health.failures, now_ns
-        if health.failures and now_ns - self._grew_ns <= self.show_s * 1e9:
+        if health.failures and self._grew_ns and now_ns - self._grew_ns <= self.show_s * 1e9:
             return health.last_error
         return ''
 

@@ -101,6 +101,9 @@ class RobotBackend(abc.ABC):
     #: the bridge then takes the grasp state from the gripper commands the controller accepted, which
     #: such a backend reports to :attr:`gripper_listener`)
     reports_gripper: ClassVar[bool] = True
+    #: whether the bridge retries :meth:`connect` by itself while it fails (it must then be cheap and
+    #: non-blocking: xarm_ros2 only looks for its services; the SDK's TCP connect is retried by a start)
+    retries_connect: ClassVar[bool] = False
 
     def __init__(self, options: BackendOptions) -> None:
         self.options = options

@@ -76,6 +76,7 @@ class XArmRos2Backend(RobotBackend):
 
     name = 'xarm_ros2'
     publishes_joint_states = False
+    retries_connect = True  # connect() only looks for the services: cheap until discovery has found them
     reports_gripper = False  # drive_joint: the start-up reading every 500 ms, never a service call's result
 
     def __init__(self, options: BackendOptions) -> None:
