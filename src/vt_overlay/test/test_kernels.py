@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 from overlay_testkit import RIG, SAMPLE
 
 from vt_msgs_py.convert import TaxelFrame
@@ -93,3 +99,74 @@ def test_nothing_compiles_after_warm_up_in_the_node_and_replay_paths(tmp_path: P
             assert engine.render('external', image, 'rgb8', k, variant).drawn and image.any()
     replay_job(ReplayJob(SAMPLE, {'multi_arrows': tmp_path / 'out'}, RIG))
     assert _signatures() == before
+
+
+def _run_as_another_user(code: str, env: dict[str, str], cwd: Path) -> subprocess.CompletedProcess:
+    """``python -c code`` as a user without write access to what root owns (root bypasses file modes:
+    as root, run it as nobody)."""
+    prefix = ['setpriv', '--reuid=65534', '--regid=65534', '--clear-groups'] if os.geteuid() == 0 else []
+    base = {'PATH': os.environ.get('PATH', '/usr/bin:/bin'), 'HOME': '/nonexistent'}
+    return subprocess.run([*prefix, sys.executable, '-c', code], env={**base, **env}, cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+_SMOKE = ('import numpy as np, kernels; kernels.warm_up(); '
+          'print(kernels.min_pair_distance(np.array([[[0.0, 0.0], [3.0, 4.0]]]), np.zeros(1, np.int64), '
+          'np.ones(1, np.int64))[0])')
+
+
+@pytest.fixture
+def shared_tmp():
+    """A scratch folder another user can reach (pytest's tmp_path is under a 0700 folder of ours)."""
+    folder = Path(tempfile.mkdtemp(prefix='vt-kernels-'))
+    folder.chmod(0o755)
+    yield folder
+    for path in folder.rglob('*'):
+        if path.is_dir():
+            path.chmod(0o777)
+    shutil.rmtree(folder)
+
+
+def _readonly_module(tmp_path: Path) -> Path:
+    """kernels.py alone in a folder nobody may write to (an installed package owned by root)."""
+    folder = tmp_path / 'site'
+    folder.mkdir()
+    shutil.copy(Path(kernels.__file__), folder / 'kernels.py')
+    (folder / 'kernels.py').chmod(0o444)
+    folder.chmod(0o555)
+    tmp_path.chmod(0o755)
+    return folder
+
+
+def test_a_read_only_install_without_a_home_caches_in_a_per_user_temporary_folder(shared_tmp: Path) -> None:
+    """A container run read-only or as a user without a home: numba has no cache location of its own and
+    would refuse to decorate (a crash at import); the kernels cache under TMPDIR instead."""
+    site = _readonly_module(shared_tmp)
+    scratch = shared_tmp / 'tmp'
+    scratch.mkdir(mode=0o777)
+    scratch.chmod(0o777)
+    done = _run_as_another_user(_SMOKE, {'PYTHONPATH': str(site), 'TMPDIR': str(scratch)}, shared_tmp)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == '5.0' and 'caching in' in done.stderr and 'NUMBA_CACHE_DIR' in done.stderr
+    (cache,) = scratch.glob('vt_overlay_numba_*')
+    assert any(cache.rglob('*.nbi'))  # the next start loads instead of compiling
+    again = _run_as_another_user(_SMOKE, {'PYTHONPATH': str(site), 'TMPDIR': str(scratch)}, shared_tmp)
+    assert again.returncode == 0 and again.stdout.strip() == '5.0', again.stderr
+
+
+def test_a_cache_this_user_may_not_read_compiles_in_memory(shared_tmp: Path) -> None:
+    """Another user's cache files (written with umask 077) in a shared cache folder: numba tolerates
+    only missing files; the kernels compile in memory instead of failing every engine."""
+    site = _readonly_module(shared_tmp)
+    cache = shared_tmp / 'cache'
+    cache.mkdir()
+    filled = subprocess.run([sys.executable, '-c', 'import kernels; kernels.warm_up()'], capture_output=True,
+                            text=True, timeout=120, env={**os.environ, 'PYTHONPATH': str(site),
+                                                         'NUMBA_CACHE_DIR': str(cache)})
+    assert filled.returncode == 0, filled.stderr
+    for path in cache.rglob('*'):
+        path.chmod(0o777 if path.is_dir() else 0o000)
+    cache.chmod(0o777)
+    done = _run_as_another_user(_SMOKE, {'PYTHONPATH': str(site), 'NUMBA_CACHE_DIR': str(cache)}, shared_tmp)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == '5.0' and 'numba cache not readable' in done.stderr

@@ -7,10 +7,15 @@ does), those calls took about 60 us of a 160 us frame at 640x480. The same loops
 about 15 us (``benchmarks/bench_overlay_frame.py``). What stays in numpy is what runs once per
 view or per calibration, and the distorted-camera projection (:mod:`vt_overlay.camera_model`).
 
-The kernels compile on first use and are cached on disk by numba (in ``__pycache__`` beside this
-file, or in the user's cache directory when the install is read-only), so a machine compiles
-them once (about two seconds) and later processes load them in a fraction of a second.
-:func:`warm_up` does that at start-up, so that no camera frame waits for the compiler.
+The kernels compile on first use and are cached on disk by numba, so a machine compiles them
+once (about two seconds) and later processes load them in a fraction of a second; :func:`warm_up`
+does that at start-up, so that no camera frame waits for the compiler. numba caches in
+``__pycache__`` beside this file or, when that is read-only (a root-owned install), in the user's
+cache directory (``~/.cache/numba``), or wherever ``NUMBA_CACHE_DIR`` points. Where none of those
+is writable (a container run read-only or without a home), this module caches in a per-user
+folder under the temporary directory, and where even that fails, or the cache holds files this
+user may not read (another user's, written with ``umask 077``), it compiles in memory in every
+process: one warning, never a crash.
 
 Every kernel takes C-contiguous float64 arrays (numba compiles one version per array layout);
 the callers pass what they build, which is.
@@ -19,9 +24,18 @@ the callers pass what they build, which is.
 from __future__ import annotations
 
 import functools
+import logging
+import os
+import tempfile
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from numba import config as numba_config
 from numba import njit
+from numba.core.caching import NullCache
+
+_LOG = logging.getLogger(__name__)
 
 #: fixed-point fraction of OpenCV's ``shift=4`` (see :mod:`vt_overlay.canvas`)
 _ONE = 16.0
@@ -31,7 +45,47 @@ _WING = 0.5
 HEAD_FRACTION = 0.4
 
 
-@njit(cache=True, nogil=True)
+def _fallback_cache_dir() -> str | None:
+    """A per-user folder under the temporary directory for numba's cache, or None when it cannot be made."""
+    folder = os.path.join(tempfile.gettempdir(), f'vt_overlay_numba_{os.getuid()}')
+    try:
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+    except OSError:
+        return None
+    return folder if os.access(folder, os.W_OK) else None
+
+
+def _compiled(fn: Callable[..., Any]) -> Any:
+    """``njit(cache=True)`` where numba has somewhere to cache; else a per-user temporary cache; else in memory.
+
+    numba picks its cache folder when the function is decorated and raises ``RuntimeError`` ("no
+    locator available") when neither ``__pycache__`` nor the user's cache directory is writable.
+    """
+    try:
+        return njit(cache=True, nogil=True)(fn)
+    except RuntimeError:
+        pass
+    fallback = None if numba_config.CACHE_DIR else _fallback_cache_dir()
+    if fallback is not None:
+        numba_config.CACHE_DIR = fallback
+        _LOG.warning('vt_overlay kernels: no writable numba cache beside %s nor in the home directory; caching in '
+                     '%s (set NUMBA_CACHE_DIR to keep it elsewhere)', __file__, fallback)
+        try:
+            return njit(cache=True, nogil=True)(fn)
+        except RuntimeError:
+            pass
+    if not _IN_MEMORY:
+        _LOG.warning('vt_overlay kernels: no writable numba cache (set NUMBA_CACHE_DIR to a writable folder): '
+                     'compiling in memory, about 2 s at every start')
+    _IN_MEMORY.append(fn.__name__)
+    return njit(nogil=True)(fn)
+
+
+#: kernels compiled in memory because numba had nowhere to cache them (warned once)
+_IN_MEMORY: list[str] = []
+
+
+@_compiled
 def project_points(template: np.ndarray, offsets: np.ndarray, readings: np.ndarray, km: np.ndarray,
                    min_depth: float, max_pixel: float) -> tuple[np.ndarray, np.ndarray, bool]:
     """Project every pad's points, undistorted camera: X = template + offsets @ readings, uv = K [R | t] X.
@@ -75,7 +129,7 @@ def project_points(template: np.ndarray, offsets: np.ndarray, readings: np.ndarr
     return uv, ok, all_ok
 
 
-@njit(cache=True, nogil=True)
+@_compiled
 def min_pair_distance(points: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndarray:
     """(P,) per pad the smallest distance between ``points[p, first[k]]`` and ``points[p, second[k]]``.
 
@@ -97,7 +151,7 @@ def min_pair_distance(points: np.ndarray, first: np.ndarray, second: np.ndarray)
     return out
 
 
-@njit(cache=True, nogil=True)
+@_compiled
 def glyph_vertices(tail_tip: np.ndarray, radii: np.ndarray, head: float, ring: np.ndarray) -> np.ndarray:
     """Disc polygons around each tail and arrows tail -> tip, int32 1/16 px, every pad and taxel.
 
@@ -140,10 +194,23 @@ def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel for the argument types the overlay passes.
 
     Once per process, from :class:`~vt_overlay.overlay_engine.OverlayEngine`'s constructor (a node,
-    a replay worker, an export), so that the first camera frame is not the one
-    that waits for the compiler. numba compiles one version per array type, and readings arrive
-    both writable and read-only (decoded in place from a message's bytes), views or not.
+    a replay worker, an export), so that the first camera frame is not the one that waits for the
+    compiler. A cache this user may not read (numba only tolerates missing files) turns caching
+    off: the kernels are compiled in memory instead.
     """
+    try:
+        _warm()
+    except OSError as exc:
+        _LOG.warning('vt_overlay kernels: numba cache not readable (%s): compiling in memory', exc)
+        for kernel in (project_points, min_pair_distance, glyph_vertices):
+            kernel._cache = NullCache()  # numba's own no-cache (what a dispatcher without cache=True has)
+        _warm()
+
+
+def _warm() -> None:
+    """One call of each kernel per argument type the overlay passes: numba compiles one version per
+    array type, and readings arrive both writable and read-only (decoded in place from a message's
+    bytes), views or not."""
     pads, taxels = 2, 2
     template = np.zeros((pads, 2 * taxels + 2, 3))
     template[..., 2] = 1.0
