@@ -7,6 +7,7 @@ from __future__ import annotations
 import collections
 import importlib.util
 import logging
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -19,7 +20,7 @@ from vt_msgs_py.errors import ConfigError
 from vt_policy_bridge.backends.dry_run import HOME_JOINTS
 from vt_policy_bridge.backends.xarm_ros2 import register_xarm_services
 from vt_policy_bridge.kinematics import DEFAULT_ARM_JOINTS
-from vt_runtime.context import RELIABLE
+from vt_runtime.context import RELIABLE, Future
 
 
 def _sibling(name: str) -> ModuleType:
@@ -135,11 +136,15 @@ class XArmDriver:
     5 Hz for report_type normal, 100 Hz for dev) and the six gripper joints every 500 ms, always the
     start-up reading (the set_gripper_position service publishes none)."""
 
-    def __init__(self, g: Graph, arm_hz: float, enabled: tuple[str, ...]) -> None:
+    def __init__(self, g: Graph, arm_hz: float, enabled: tuple[str, ...], answer_after_s: float = 0.0) -> None:
         register_xarm_services()
         ctx = g.ex.create_context('ufactory_driver', namespace='xarm')
+        self.ex = g.ex
+        self.answer_after_s = answer_after_s  # the driver's answer latency (its round trip to the controller)
         self.requests: collections.Counter[str] = collections.Counter()
         self.ret: dict[str, int] = {}  # a non-zero ret per service
+        self.refuse: dict[str, Callable[[int], bool]] = {}  # per service: which request (1, 2, ...) gets ret 1
+        self.lose: dict[str, set[int]] = {}  # per service: requests never answered
         types = {'set_servo_cartesian_aa': 'MoveCartesian', 'set_gripper_position': 'GripperMove',
                  'set_mode': 'SetInt16', 'set_state': 'SetInt16', 'motion_enable': 'SetInt16ById'}
         for name in enabled:
@@ -150,9 +155,17 @@ class XArmDriver:
                                                                        g.ex.now_ns())))
 
     def _handler(self, name):
-        def handle(request, response):
+        async def handle(request, response):
             self.requests[name] += 1
-            response.ret = self.ret.get(name, 0)
+            number = self.requests[name]
+            if number in self.lose.get(name, ()):
+                await Future()  # never answered (a request lost in a driver restart, a hung callback)
+            if self.answer_after_s:
+                answered = Future()
+                self.ex.schedule(self.ex.now_ns() + int(self.answer_after_s * 1e9), lambda: answered.set_result(None))
+                await answered
+            refused = self.refuse.get(name)
+            response.ret = 1 if refused is not None and refused(number) else self.ret.get(name, 0)
             return response
         return handle
 
@@ -208,6 +221,44 @@ def test_xarm_ros2_refused_commands_abort_the_episode_and_the_grasp_is_not_faked
     assert all(s[6] == s[7] == -1.0 for s in seen)  # open as measured: the close never went out or was refused
     g.ex.spin_for(0.5)
     assert episode.state.value == 'aborted' and episode.safety.counts['backend_error'] == 3
+
+
+@pytest.mark.parametrize('answer_after_s', [0.0, 0.008, 0.04])
+def test_xarm_ros2_isolated_refusals_from_a_slow_driver_do_not_add_up(make_graph, answer_after_s):
+    """A real driver answers after its round trip to the controller, while the servo stream keeps a call
+    in flight nearly all the time: a command counts as gone through once its own calls are answered,
+    so one refused setpoint in 40 (each counted) never makes "3 in a row"."""
+    g = make_graph(**ROS2)
+    driver = XArmDriver(g, 100.0, ALL_SERVICES, answer_after_s=answer_after_s)
+    driver.refuse['set_servo_cartesian_aa'] = lambda n: n % 40 == 0
+    g.ex.spin_for(0.6)
+    assert g.start(task='lift').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.state.ended, 10.0), episode.summary()
+    assert episode.state.value == 'finished' and episode.steps_executed == 40, episode.reason
+    assert episode.safety.counts['backend_error'] >= 2  # each refusal is counted, none ends the episode
+
+
+def test_xarm_ros2_a_lost_answer_is_counted_and_the_servo_stream_resumes(make_graph):
+    """A servo call the driver never answers used to stop the stream for good, silently: the episode
+    ended "finished" with the arm frozen. It is given up after ANSWER_TIMEOUT_S, counted, shown."""
+    from vt_policy_bridge.backends.xarm_ros2 import ANSWER_TIMEOUT_S
+
+    g = make_graph(**ROS2)
+    driver = XArmDriver(g, 100.0, ALL_SERVICES)
+    g.ex.spin_for(0.6)
+    assert g.start(task='lift').success
+    episode = g.node.episode
+    driver.lose['set_servo_cartesian_aa'] = {driver.requests['set_servo_cartesian_aa'] + 20}
+    g.ex.spin_for(0.3)
+    lost_at = driver.requests['set_servo_cartesian_aa']
+    g.ex.spin_for(ANSWER_TIMEOUT_S + 0.2)
+    assert driver.requests['set_servo_cartesian_aa'] > lost_at + 10  # streaming again after the give-up
+    assert episode.safety.counts['backend_error'] == 1
+    g.node.publish_status()
+    g.ex.spin_for(0.05)
+    assert f'no answer within {ANSWER_TIMEOUT_S:g} s' in g.status[-1].backend_error
+    assert g.ex.spin_until(lambda: episode.state.ended, 8.0) and episode.state.value == 'finished'
 
 
 def test_xarm_ros2_slow_joint_states_are_warned_about(make_graph, caplog):

@@ -144,6 +144,7 @@ class SafetyLayer:
         #: see :meth:`check_backend`)
         self.consecutive_failures = 0
         self._unconfirmed = False  # a command was sent whose success is not known yet
+        self._confirm_at = 0  # ... known once the backend's health().settled reaches this
         #: the last robot command error ('' before the first)
         self.last_backend_error = ''
         self._failures_seen = 0  # the backend's health().failures already counted (check_backend)
@@ -210,12 +211,13 @@ class SafetyLayer:
         :meth:`send`) are a failed command (counted, held, gripper re-sent next); True then (caller holds).
 
         A sent command counts as gone through (resetting :attr:`consecutive_failures`) only here, once
-        no failure grew and no answer is pending: a service refusal arrives after :meth:`send` returned,
-        so a command that is re-sent and refused every time still adds up to an abort.
+        no failure grew and the calls it made are answered (``health().settled``): a service refusal
+        arrives after :meth:`send` returned, so a command that is re-sent and refused every time still
+        adds up to an abort. Calls made later (a servo stream) do not delay this.
         """
         health = self.backend.health()
         if health.failures <= self._failures_seen:
-            if self._unconfirmed and health.pending == 0:
+            if self._unconfirmed and health.settled >= self._confirm_at:
                 self.consecutive_failures = 0
                 self._unconfirmed = False
             return False
@@ -267,7 +269,8 @@ class SafetyLayer:
         except BackendError as exc:
             self._command_failed(exc, stamp_ns)
             return None
-        self._unconfirmed = True  # gone through once the next check_backend sees no failure for it
+        self._unconfirmed = True  # gone through once a check_backend sees its calls answered, no failure
+        self._confirm_at = self.backend.health().issued
         return SentCommand(pose, joints, gripper, tuple(clamped), stamp_ns)
 
     def _command_failed(self, exc: BackendError, stamp_ns: int) -> None:

@@ -57,13 +57,16 @@ class BackendHealth:
 
     :param failures: calls that failed so far (counted, never raised into the control loop).
     :param last_error: the latest failure, naming the call or service ('' before the first).
-    :param pending: calls sent whose answer has not arrived (service calls): a failure may still
-        come, so the commands sent are not known to have gone through yet.
+    :param issued: calls sent so far, for a backend whose calls are answered later (service calls);
+        0 for one whose calls fail or succeed before they return.
+    :param settled: every call up to this number has been answered or given up on: a command is
+        known to have gone through once ``settled`` reaches the ``issued`` count read right after it.
     """
 
     failures: int = 0
     last_error: str = ''
-    pending: int = 0
+    issued: int = 0
+    settled: int = 0
 
 
 @dataclasses.dataclass(frozen=True)

@@ -6,7 +6,8 @@ pose in millimetres and radians; the gripper to ``<ns>/set_gripper_position``
 (``xarm_msgs/srv/GripperMove``, 0 closed .. 850 open). Servo mode executes only the latest
 setpoint, so, as with the SDK backend, targets are interpolated and the service is called at
 ``servo_rate_hz`` from a timer on the node's context; a call still pending when the next one is
-due is not stacked (counted as ``skipped``). ``connect()`` puts the arm in mode 1 / state 0 via
+due is not stacked (counted as ``skipped``). A call unanswered for :data:`ANSWER_TIMEOUT_S` is given
+up on and counted as a failure (the stream then resumes from the measured pose). ``connect()`` puts the arm in mode 1 / state 0 via
 ``set_mode``/``set_state`` (and ``motion_enable``), and fails (:class:`BackendError` naming them, so
 the status shows it) when any of these services is missing: the arm would otherwise stay out of
 servo mode while the bridge "connected"; ``stop()`` sends ``set_state(4)``.
@@ -51,6 +52,10 @@ from vt_policy_bridge.errors import BackendError
 from vt_policy_bridge.rotations import matrix_to_rpy
 
 _LOG = logging.getLogger('vt.policy.xarm_ros2')
+
+#: a service call unanswered this long is given up on and counted as a failure (a lost answer must
+#: neither stall the servo stream for good nor keep every later command unconfirmed), seconds
+ANSWER_TIMEOUT_S = 0.5
 
 #: xarm_msgs service definitions (fields and defaults as in xarm_ros2's .srv files, comments dropped).
 XARM_SERVICES: dict[str, tuple[str, str]] = {
@@ -103,9 +108,11 @@ class XArmRos2Backend(RobotBackend):
         self._timer = None
         self.interpolator = PoseInterpolator(options.period_s)
         self._pending: Any = None
+        self._pending_number = 0  # the call number of _pending
         self._stopped = False
         self.calls = 0
         self.answered = 0  # calls whose answer (or failure) has arrived
+        self._unanswered: dict[int, tuple[float, str]] = {}  # call number -> (sent at, s; service)
         self.skipped = 0
         self.failures = 0
         self.last_error = ''
@@ -124,9 +131,13 @@ class XArmRos2Backend(RobotBackend):
             return None
         future = client.call_async(new_message(f'{srvtype}_Request', **fields))
         self.calls += 1
+        number = self.calls
+        self._unanswered[number] = (self._now_s(), client.srv_name)
 
         def check(done: Any) -> None:
             self.answered += 1
+            if self._unanswered.pop(number, None) is None:
+                return  # given up on (counted as a failure then): a late answer changes nothing
             error = done.exception()
             ret = getattr(done.result(), 'ret', 0) if error is None else None
             if error is not None or ret != 0:
@@ -203,15 +214,33 @@ class XArmRos2Backend(RobotBackend):
             return pose_to_mm_aa(pose)
         return [*(float(v) for v in pose.position * 1000.0), *(float(v) for v in matrix_to_rpy(pose.rotation))]
 
+    def _expire(self) -> None:
+        """Give up on calls unanswered for :data:`ANSWER_TIMEOUT_S`: each is a failure (counted, named)."""
+        if not self._unanswered:
+            return
+        now = self._now_s()
+        for number, (sent, name) in list(self._unanswered.items()):
+            if now - sent >= ANSWER_TIMEOUT_S:
+                del self._unanswered[number]
+                self.failures += 1
+                self.last_error = f'{name}: no answer within {ANSWER_TIMEOUT_S:g} s'
+                _LOG.warning('%s', self.last_error)
+
     def _stream_once(self) -> None:
+        self._expire()
         if self._stopped or not self.interpolator.ready:
             return
         if self._pending is not None and not self._pending.done():
-            self.skipped += 1
-            return
+            if self._pending_number in self._unanswered:
+                self.skipped += 1
+                return
+            # given up on: the arm has not been following the stream; resume from where it is
+            self.interpolator.reset(self._measured_pose() or self.interpolator.setpoint(self._now_s()),
+                                    self._now_s())
         pose = self.interpolator.setpoint(self._now_s())
         self._pending = self._call(self._pose_client, 'xarm_msgs/srv/MoveCartesian',
                                    pose=np.asarray(self._pose_values(pose), dtype=np.float32), timeout=-1.0, radius=-1.0)
+        self._pending_number = self.calls
 
     def send_pose_target(self, pose: Pose) -> None:
         self._require_connected()
@@ -257,7 +286,9 @@ class XArmRos2Backend(RobotBackend):
         return future
 
     def health(self) -> BackendHealth:
-        return BackendHealth(self.failures, self.last_error, self.calls - self.answered)
+        self._expire()
+        settled = min(self._unanswered) - 1 if self._unanswered else self.calls
+        return BackendHealth(self.failures, self.last_error, issued=self.calls, settled=settled)
 
     def clear_stop(self) -> None:
         """Re-enable (the setup calls); :raises BackendError: when their services are missing."""
