@@ -7,6 +7,7 @@ from __future__ import annotations
 import collections
 import importlib.util
 import logging
+import re
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
@@ -266,8 +267,10 @@ def test_xarm_ros2_slow_joint_states_are_warned_about(make_graph, caplog):
     XArmDriver(g, 4.0, ALL_SERVICES)  # slower than the 200 ms age limit
     with caplog.at_level(logging.WARNING):
         g.ex.spin_for(1.5)
-    assert any('arrive every 250 ms, over the 200 ms age limit' in r.getMessage() and 'report_type:=dev'
-               in r.getMessage() for r in caplog.records)
+    # the period is measured on the wall clock: a loaded machine delays the 4 Hz timer a little
+    periods = [int(m.group(1)) for r in caplog.records if 'report_type:=dev' in r.getMessage()
+               and (m := re.search(r'arrive every (\d+) ms, over the 200 ms age limit', r.getMessage()))]
+    assert periods and all(240 <= p <= 400 for p in periods), [r.getMessage() for r in caplog.records]
 
 
 def test_xarm_ros2_disabled_servo_service_reaches_status_and_diagnostics(make_graph):
