@@ -138,7 +138,9 @@ def test_record_a_live_driver_graph_with_enter_and_a_stop_signal(tmp_path: Path)
                 if episode == 'episode_0000':
                     os.write(master, b'\n')
                     _wait_for(lines, f'{episode}: ', log)
-            process.send_signal(signal.SIGTERM)        # stopped with episode_0001 open: closed cleanly
+            for _ in range(3):  # stopped with episode_0001 open: closed cleanly (`timeout` signals twice)
+                process.send_signal(signal.SIGTERM)
+                time.sleep(0.01)
             stdout, _ = process.communicate(timeout=60)
         finally:
             process.kill()

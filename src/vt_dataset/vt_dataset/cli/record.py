@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
 import threading
 from pathlib import Path
 
 from vt_dataset.session import Session, SessionConfig
+from vt_runtime.stop_signals import stop_signals_interrupt
 
 _LOG = logging.getLogger('vt.dataset.record')
 
@@ -67,20 +67,14 @@ def _bind_enter(session: Session) -> None:
     _LOG.info('Enter starts/stops an episode; Ctrl-C ends the session')
 
 
-def _terminate_as_interrupt(signum: int, frame: object) -> None:
-    """SIGTERM (a supervisor stopping the recorder) closes the open episode like Ctrl-C."""
-    raise KeyboardInterrupt(f'signal {signum}')
-
-
 def run(args: argparse.Namespace) -> int:
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     topics = tuple(t for t in args.topics.split(',') if t) if args.topics else None
     config = SessionConfig(args.graph, args.output, args.task, args.operator, topics, args.bag, tuple(args.param),
                            args.realtime, args.start, args.duration, args.episodes, args.name)
     session = Session(config)
     _bind_enter(session)
-    result = session.run()
+    with stop_signals_interrupt():  # SIGTERM/SIGHUP (a supervisor) close the open episode like Ctrl-C, once
+        result = session.run()
     for folder, count, lost in zip(result.episodes, result.counts, result.losses, strict=True):
         sys.stdout.write(f'{folder}\t{count} messages' + (f'\t{lost} LOST (see the log)' if lost else '') + '\n')
     for line in result.callback_errors.summary():

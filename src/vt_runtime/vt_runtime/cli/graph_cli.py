@@ -16,17 +16,14 @@ file runs under ROS with ``ros2 launch vt_runtime graph.launch.py graph:=FILE``.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import logging
-import signal
 import sys
-import threading
-from collections.abc import Iterator
 from pathlib import Path
 
 from vt_msgs_py.errors import VtError
 from vt_runtime.cli.graph_check import check_graph, format_report
 from vt_runtime.cli.graph_run import GraphRuntimeError, RunConfig, RunResult, run_graph
+from vt_runtime.stop_signals import stop_signals_interrupt
 
 _LOG = logging.getLogger('vt.graph')
 _GRAPH_HELP = ('the graph file (YAML): top-level "realtime" and "nodes", each with package, executable, '
@@ -102,35 +99,6 @@ def summarize(result: RunResult) -> str:
     return '\n'.join(lines) + '\n'
 
 
-_STOP_SIGNALS = (signal.SIGTERM,) + ((signal.SIGHUP,) if hasattr(signal, 'SIGHUP') else ())
-
-
-def _terminate_as_interrupt(signum: int, frame: object) -> None:
-    """SIGTERM/SIGHUP stop the run like Ctrl-C, so the recording is finished rather than cut off.
-
-    Once: further stop signals are ignored while the graph shuts down and the bag is finished
-    (``timeout`` signals the process and then its process group: the second would cut the finish).
-    """
-    for sig in _STOP_SIGNALS:
-        signal.signal(sig, signal.SIG_IGN)
-    raise KeyboardInterrupt(f'signal {signum}')
-
-
-@contextlib.contextmanager
-def _stop_signals_interrupt() -> Iterator[None]:
-    """Within the block, SIGTERM and SIGHUP raise KeyboardInterrupt (main thread only); restored after."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {sig: signal.signal(sig, _terminate_as_interrupt) for sig in _STOP_SIGNALS}
-    try:
-        yield
-    finally:
-        stopping = signal.getsignal(_STOP_SIGNALS[0]) == signal.SIG_IGN  # a stop signal came: keep ignoring them
-        for sig, handler in previous.items():
-            signal.signal(sig, signal.SIG_IGN if stopping else handler)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -139,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.verb == 'check':
             _say(format_report(check_graph(args.graph, spawn=not args.no_spawn, params=args.param)))
             return 0
-        with _stop_signals_interrupt():
+        with stop_signals_interrupt():
             result = run_graph(RunConfig(graph=args.graph, bag=args.bag, record=args.record,
                                          duration_s=args.duration, params=tuple(args.param),
                                          realtime=args.realtime, progress=not args.no_progress))

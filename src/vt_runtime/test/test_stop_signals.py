@@ -1,0 +1,53 @@
+"""The stop-signal handler: the first SIGTERM/SIGHUP interrupts, every later one is ignored."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+
+from vt_runtime.stop_signals import STOP_SIGNALS, once_as_interrupt, stop_signals_interrupt
+
+
+def test_a_second_call_of_the_handler_does_not_interrupt_the_shutdown() -> None:
+    """Python calls a handler again for a signal that came while it ran (before it set SIG_IGN): on a
+    loaded machine `timeout`'s second SIGTERM did, and its KeyboardInterrupt cut the bag's finish."""
+    with stop_signals_interrupt():
+        handler = signal.getsignal(signal.SIGTERM)
+        assert callable(handler)
+        with pytest.raises(KeyboardInterrupt, match='signal 15'):
+            handler(signal.SIGTERM, None)
+        assert handler(signal.SIGTERM, None) is None  # the race's second call
+        assert handler(signal.SIGHUP, None) is None
+        assert all(signal.getsignal(sig) == signal.SIG_IGN for sig in STOP_SIGNALS)
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN  # stopping: stays ignored until exit
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
+
+
+def test_real_signals_interrupt_once_and_handlers_come_back_when_none_came() -> None:
+    with stop_signals_interrupt():
+        pass
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+    interrupts = 0
+    with stop_signals_interrupt():
+        for _ in range(3):
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                signal.sigtimedwait([], 0)  # let Python run the handler here
+            except KeyboardInterrupt:
+                interrupts += 1
+    assert interrupts == 1
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
+
+
+def test_each_block_has_its_own_once() -> None:
+    first, second = once_as_interrupt(), once_as_interrupt()
+    with pytest.raises(KeyboardInterrupt):
+        first(signal.SIGTERM, None)
+    with pytest.raises(KeyboardInterrupt):  # a command run again in one process (tests) stops again
+        second(signal.SIGTERM, None)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
