@@ -99,3 +99,23 @@ def test_a_recording_with_a_corrupt_chunk_is_read_without_it_and_every_verb_exit
             assert main(verb) == 1, verb[0]
         assert any(f'{damaged}: 1 corrupt chunk(s) skipped' in r.getMessage() for r in caplog.records), verb[0]
     assert main(['validate', str(tmp_path / 'ds/none')]) == 0  # what was left is still a valid dataset
+
+
+def test_export_skip_damaged_leaves_the_damaged_recording_out(demos, rig_dir: Path, tmp_path: Path, caplog):
+    import json
+    import shutil
+
+    from vt_msgs_py.testing import corrupt_first_chunk
+
+    damaged = tmp_path / 'damaged'
+    shutil.copytree(demos['good_cube'], damaged)
+    (mcap,) = damaged.glob('*.mcap')
+    corrupt_first_chunk(next(demos['good_cube'].glob('*.mcap')), mcap)
+    with pytest.warns(UserWarning, match='corrupt'):
+        code = main(['export', str(damaged), str(demos['good_tube']), '--rig', str(rig_dir / 'rig.yaml'), ARM,
+                     '--variant', 'none', '-o', str(tmp_path / 'ds'), '--jobs', '1', '--no-progress',
+                     '--skip-damaged'])
+    assert code == 0
+    assert any(f'left out (--skip-damaged) {damaged}: 1 corrupt chunk(s)' in r.getMessage() for r in caplog.records)
+    episodes = [json.loads(line) for line in (tmp_path / 'ds/none/meta/episodes.jsonl').read_text().splitlines()]
+    assert [e['tasks'] for e in episodes] == [['transfer the tube']]  # good_tube only

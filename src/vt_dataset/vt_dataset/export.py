@@ -66,6 +66,8 @@ class ExportOptions:
     :param ee_frame: the URDF frame whose pose is the end effector (the bridge's ``ee_frame``).
     :param ee_pose_topic: a recorded PoseStamped to use instead of forward kinematics.
     :param include_rejected: export episodes that fail the acceptance criterion too.
+    :param skip_damaged: leave out recordings read with corrupt chunks skipped (named in
+        :attr:`ExportSummary.left_out`) instead of exporting what was left of them.
     """
 
     rig: str
@@ -84,6 +86,7 @@ class ExportOptions:
     criteria: AcceptanceCriteria = dataclasses.field(default_factory=AcceptanceCriteria)
     contact_threshold: float = 0.05
     include_rejected: bool = False
+    skip_damaged: bool = False
     task: str | None = None
     video: VideoOptions = dataclasses.field(default_factory=VideoOptions)
     robot_type: str = 'xarm7'
@@ -223,6 +226,8 @@ class ExportSummary:
     #: recordings read with corrupt chunks skipped (:func:`~vt_dataset.episode.damaged`): exported
     #: without what those chunks held
     damaged: list[str] = dataclasses.field(default_factory=list)
+    #: the same, left out on request (``skip_damaged``)
+    left_out: list[str] = dataclasses.field(default_factory=list)
 
 
 def _map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int, desc: str, progress: bool) -> Iterator[Any]:
@@ -270,10 +275,13 @@ def export(paths: Iterable[str | Path], options: ExportOptions, output: str | Pa
     scans = list(_map(functools.partial(scan_one, options), paths, jobs, 'scan', progress))
     failed = [s for s in scans if isinstance(s, str)]
     good = [s for s in scans if not isinstance(s, str)]
+    left_out = damaged([s for s in good if s.skipped_chunks]) if options.skip_damaged else []
+    if options.skip_damaged:
+        good = [s for s in good if not s.skipped_chunks]
     rejected = [(s.source, s.acceptance.reasons) for s in good if not s.acceptance.accepted]
     chosen = [s for s in good if (s.acceptance.accepted or options.include_rejected) and s.acceptance.steps > 0]
     if not chosen:
-        why = failed + [f'{source}: rejected: {"; ".join(reasons)}' for source, reasons in rejected]
+        why = failed + left_out + [f'{source}: rejected: {"; ".join(reasons)}' for source, reasons in rejected]
         raise DatasetError('nothing to export: ' + ('; '.join(why) if why else 'no recording given'))
     roots = {v: prepare_root(variant_root(output, v), overwrite) for v in options.variants}
     tasks = list(dict.fromkeys(s.task for s in chosen))
@@ -300,4 +308,4 @@ def export(paths: Iterable[str | Path], options: ExportOptions, output: str | Pa
         else:
             write_npz_index(root, written, layout.fps)
     return ExportSummary(roots, [(s.source, i) for i, s in enumerate(chosen)], rejected, failed, report, tasks,
-                         damaged(chosen))
+                         damaged(chosen), left_out)

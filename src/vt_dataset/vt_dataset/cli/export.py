@@ -39,6 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--format', default='lerobot', choices=FORMATS, help='dataset format (default lerobot)')
     parser.add_argument('-o', '--output', required=True, help='output folder; each variant goes to OUTPUT/<variant>')
     parser.add_argument('--include-rejected', action='store_true', help='also export episodes that fail acceptance')
+    parser.add_argument('--skip-damaged', action='store_true',
+                        help='leave out recordings that have corrupt chunks (named in the log; exit 0) instead of '
+                             'exporting what is left of them (exit 1)')
     parser.add_argument('--overwrite', action='store_true', help='replace existing non-empty variant folders')
     parser.add_argument('--jobs', type=int, default=None, help='worker processes (default: every core)')
     parser.add_argument('--codec', default='libx264', choices=sorted(CODECS), help='MP4 video codec (libx264)')
@@ -51,6 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     variants = tuple(v.strip() for v in args.variant.split(',') if v.strip())
     options = options_from(args, variants=variants, fmt=args.format, include_rejected=args.include_rejected,
+                           skip_damaged=args.skip_damaged,
                            video=VideoOptions(args.codec, 'yuv420p', args.gop, args.crf), robot_type=args.robot_type)
     summary = export(expand(args.bags), options, args.output, args.jobs, args.overwrite, not args.no_progress)
     for source, reasons in summary.rejected:
@@ -59,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
         _LOG.error('skipped %s', failure)
     for line in summary.damaged:
         _LOG.error('%s', line)
+    for line in summary.left_out:
+        _LOG.warning('left out (--skip-damaged) %s', line)
     for reason, count in summary.report.undrawn.most_common():
         _LOG.warning('%d frame(s) without overlay: %s', count, reason)
     for reason, count in summary.report.failures.most_common(10):
