@@ -16,6 +16,8 @@ chunk in a file without a usable index, bad magic) still raises :class:`BagError
 from __future__ import annotations
 
 import dataclasses
+import io
+import os
 import struct
 import warnings
 from typing import IO
@@ -84,6 +86,21 @@ def warn_damaged_summary(name: str, problem: str, stats: ReadStats | None) -> No
         stats.damaged_summaries += 1
     warnings.warn(f'{name}: the summary section is damaged ({problem}); reading the data section front to back '
                   'instead, up to its end (the summary is only an index)', BagSummaryWarning, stacklevel=4)
+
+
+def unreadable_indexed_chunk(name: str, index: ChunkIndex, stream: IO[bytes], problem: str) -> BagError:
+    """The error for a chunk the index points at whose record itself is damaged (a flipped byte in its
+    header: a length, the compression name): skippable (:class:`CorruptChunkError`) when the index's
+    extent of the chunk lies inside the file, so that the next chunk is found by the index; else the
+    index is not to be trusted either and the read ends (:class:`BagError`)."""
+    text = f'{name}: byte {index.chunk_start_offset}: {problem}'
+    try:
+        size = os.fstat(stream.fileno()).st_size
+    except (OSError, AttributeError, io.UnsupportedOperation):
+        return BagError(text)
+    if index.chunk_length > 0 and index.chunk_start_offset + index.chunk_length <= size:
+        return CorruptChunkError(text)
+    return BagError(text)
 
 
 def skip_chunk(name: str, index: ChunkIndex, error: CorruptChunkError, stats: ReadStats | None) -> None:

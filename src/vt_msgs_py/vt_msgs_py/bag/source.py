@@ -237,17 +237,17 @@ class McapFile:
                 )
             )
         except Truncated as exc:
-            raise BagError(
-                f'{self.name}: byte {offset}: the chunk runs past the end of the file (byte {exc.offset})'
-            ) from None
+            raise damage.unreadable_indexed_chunk(
+                self.name, index, stream, f'the chunk runs past the end of the file (byte {exc.offset})') from None
         except CORRUPT as exc:
-            raise BagError(
-                f'{self.name}: byte {offset}: not a valid chunk record: {explain(exc, self.limit)}'
-            ) from None
-        if not isinstance(record, Chunk):
-            raise BagError(
-                f'{self.name}: byte {offset}: the chunk index points at a {type(record).__name__} record'
-            )
+            problem = f'not a valid chunk record: {explain(exc, self.limit)}'
+            if index.chunk_length > self.limit:  # the chunk is that large: the limit refuses it, nothing is corrupt
+                raise BagError(f'{self.name}: byte {offset}: {problem}') from None
+            raise damage.unreadable_indexed_chunk(self.name, index, stream, problem) from None
+        if not isinstance(record, Chunk) or reader.offset - offset != index.chunk_length:
+            what = (f'a {type(record).__name__} record' if not isinstance(record, Chunk) else
+                    f'a chunk record of {reader.offset - offset} bytes where the index says {index.chunk_length}')
+            raise damage.unreadable_indexed_chunk(self.name, index, stream, f'the chunk index points at {what}')
         return self._unpack(record, offset, defs)
 
     def _unpack(self, chunk: Chunk, offset: int, defs: Definitions) -> list[tuple[int, Message]]:
