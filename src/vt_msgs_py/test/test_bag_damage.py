@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import io
+import re
 import shutil
 import warnings
 from pathlib import Path
@@ -123,3 +124,26 @@ def test_an_intact_recording_warns_of_nothing() -> None:
     for bag in (HUMBLE, SAMPLE):
         got, caught, stats = _read(bag)
         assert len(got) == bag_info(bag).message_count and caught == [] and stats == ReadStats()
+
+
+# A Chunk record: opcode (1), record length (8), start and end time (8 + 8), uncompressed size (8),
+# uncompressed CRC (4), then the compression name's length (4) and name: a flipped byte in a length
+# makes the record unparseable, which used to end the read even though the index locates the next chunk.
+@pytest.mark.parametrize(('bag', 'at', 'why'), [
+    (SAMPLE, 1 + 8 + 8 + 8 + 8 + 4 + 2, 'not a valid chunk record|the chunk runs past the end'),
+    (SAMPLE, 1 + 4, 'not a valid chunk record|the chunk runs past the end|the chunk index points at'),
+    (HUMBLE, 1 + 8 + 8 + 8 + 8 + 4 + 1, 'not a valid chunk record|the chunk index points at'),
+], ids=['sample compression length', 'sample record length', 'humble compression length'])
+def test_a_chunk_with_a_damaged_header_is_skipped_by_its_index(bag: Path, at: int, why: str, tmp_path: Path) -> None:
+    path = _copy(bag, tmp_path / 'damaged')
+    bad = _chunks(path)[0]
+    lost = _chunk_messages(path, bad.chunk_start_offset)
+    _flip(path, bad.chunk_start_offset + at)
+    got, caught, stats = _read(path)
+    want = [(m.topic, m.log_time_ns, bytes(m.data)) for m in open_bag(bag) if (m.log_time_ns, bytes(m.data)) not in lost]
+    assert got == want and lost
+    assert [w.category for w in caught] == [BagCorruptChunkWarning], [str(w.message) for w in caught]
+    text = str(caught[0].message)
+    assert text.startswith(f'{path}: byte {bad.chunk_start_offset}: ') and 'skipped this chunk' in text
+    assert re.search(why, text), text
+    assert stats.skipped_chunks == 1
