@@ -25,6 +25,7 @@ from vt_runtime.callback_failures import CallbackFailures
 from vt_runtime.graph import Graph
 from vt_runtime.graph_start import prepare_graph
 from vt_runtime.player import Player
+from vt_runtime.stop_signals import finishing
 
 _LOG = logging.getLogger('vt.dataset.session')
 _STEP_S = 0.1
@@ -153,9 +154,10 @@ class Session:
             ended_by = executor.shutdown_reason if executor.shutdown_requested else None
             if ended_by:
                 _LOG.info('the graph ended the session: %s', ended_by)
-            if self.recorder.recording:
-                self.recorder.stop()
-            executor.shutdown()
+            with finishing():  # no stop signal may cut the open episode's bag short
+                if self.recorder.recording:
+                    self.recorder.stop()
+                executor.shutdown()
         skipped = self.player.read_stats.skipped_chunks if self.player is not None else 0
         return SessionResult(self.graph, self.realtime, list(self.recorder.episodes), list(self.recorder.counts),
                              executor.callback_errors, interrupted, ended_by, list(self.recorder.losses), skipped)

@@ -7,7 +7,7 @@ import signal
 
 import pytest
 
-from vt_runtime.stop_signals import STOP_SIGNALS, once_as_interrupt, stop_signals_interrupt
+from vt_runtime.stop_signals import STOP_SIGNALS, finishing, once_as_interrupt, stop_signals_interrupt
 
 
 def test_a_second_call_of_the_handler_does_not_interrupt_the_shutdown() -> None:
@@ -51,3 +51,30 @@ def test_each_block_has_its_own_once() -> None:
         second(signal.SIGTERM, None)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGHUP, signal.SIG_DFL)
+
+
+def test_a_signal_ignored_on_entry_stays_ignored() -> None:
+    """`nohup` starts the command with SIGHUP ignored: closing the terminal must not stop the recording."""
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        with stop_signals_interrupt():
+            assert signal.getsignal(signal.SIGHUP) == signal.SIG_IGN
+            assert callable(signal.getsignal(signal.SIGTERM))
+            os.kill(os.getpid(), signal.SIGHUP)  # ignored: no KeyboardInterrupt
+        assert signal.getsignal(signal.SIGHUP) == signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+
+
+def test_nothing_interrupts_a_finish() -> None:
+    """A run that ended by itself is not stopping yet: a SIGTERM (or Ctrl-C) during its bag's finish
+    used to raise there and leave the bag without its summary."""
+    with stop_signals_interrupt():
+        with finishing():
+            for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
+                os.kill(os.getpid(), sig)  # ignored, all of them
+            assert all(signal.getsignal(s) == signal.SIG_IGN for s in (*STOP_SIGNALS, signal.SIGINT))
+        assert callable(signal.getsignal(signal.SIGTERM))  # the once-handler is back for the rest
+        assert signal.getsignal(signal.SIGINT) == signal.default_int_handler
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL

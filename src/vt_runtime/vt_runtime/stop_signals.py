@@ -39,7 +39,27 @@ def once_as_interrupt() -> Callable[[int, Any], None]:
             signal.signal(sig, signal.SIG_IGN)
         raise KeyboardInterrupt(f'signal {signum}')
 
+    handler.stopping = stopping  # type: ignore[attr-defined]
     return handler
+
+
+@contextlib.contextmanager
+def finishing() -> Iterator[None]:
+    """Within the block (a command finishing its output: closing an episode, writing a bag's summary),
+    every stop signal and Ctrl-C are ignored, so that none can cut the output short; restored after.
+
+    A command whose run ended by itself (``--duration``, the end of a bag) is not "stopping" yet, so
+    without this a supervisor's SIGTERM landing in its finish would raise there.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (*STOP_SIGNALS, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 @contextlib.contextmanager
@@ -53,10 +73,12 @@ def stop_signals_interrupt() -> Iterator[None]:
         yield
         return
     handler = once_as_interrupt()
-    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+    # a signal ignored on entry stays ignored: `nohup` sets SIGHUP so, and a closed terminal must not
+    # stop a recording started with it
+    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS if signal.getsignal(sig) != signal.SIG_IGN}
     try:
         yield
     finally:
-        stopping = signal.getsignal(STOP_SIGNALS[0]) == signal.SIG_IGN
+        stopping = handler.stopping.is_set()  # type: ignore[attr-defined]
         for sig, old in previous.items():
             signal.signal(sig, signal.SIG_IGN if stopping else old)

@@ -71,9 +71,9 @@ def run(args: argparse.Namespace) -> int:
     topics = tuple(t for t in args.topics.split(',') if t) if args.topics else None
     config = SessionConfig(args.graph, args.output, args.task, args.operator, topics, args.bag, tuple(args.param),
                            args.realtime, args.start, args.duration, args.episodes, args.name)
-    session = Session(config)
-    _bind_enter(session)
     with stop_signals_interrupt():  # SIGTERM/SIGHUP (a supervisor) close the open episode like Ctrl-C, once
+        session = Session(config)
+        _bind_enter(session)
         result = session.run()
     for folder, count, lost in zip(result.episodes, result.counts, result.losses, strict=True):
         sys.stdout.write(f'{folder}\t{count} messages' + (f'\t{lost} LOST (see the log)' if lost else '') + '\n')

@@ -27,6 +27,7 @@ from vt_runtime.graph import Graph
 from vt_runtime.graph_start import prepare_graph
 from vt_runtime.player import Player
 from vt_runtime.recorder import Recorder
+from vt_runtime.stop_signals import finishing
 
 _LOG = logging.getLogger('vt.graph')
 _STEP_S = 0.1
@@ -122,9 +123,10 @@ def run_graph(config: RunConfig) -> RunResult:
     finally:
         end_ns = executor.now_ns()
         ended_by = executor.shutdown_reason if executor.shutdown_requested else None
-        executor.shutdown()
-        if recorder is not None:
-            recorder.finish()
+        with finishing():  # no stop signal (nor Ctrl-C) may cut the recording's finish short
+            executor.shutdown()
+            if recorder is not None:
+                recorder.finish()
     return RunResult(
         graph=graph, realtime=realtime, nodes=nodes, delivered=dict(executor.bus.delivered),
         callback_errors=executor.callback_errors, start_ns=start_ns, end_ns=end_ns,
