@@ -146,6 +146,8 @@ class XArmDriver:
         self.ret: dict[str, int] = {}  # a non-zero ret per service
         self.refuse: dict[str, Callable[[int], bool]] = {}  # per service: which request (1, 2, ...) gets ret 1
         self.lose: dict[str, set[int]] = {}  # per service: requests never answered
+        self.delay: dict[str, Callable[[int], float]] = {}  # per service: a request's answer latency, s
+        self.setpoints: list[tuple[int, np.ndarray]] = []  # (ns, xyz mm) of every servo request
         types = {'set_servo_cartesian_aa': 'MoveCartesian', 'set_gripper_position': 'GripperMove',
                  'set_mode': 'SetInt16', 'set_state': 'SetInt16', 'motion_enable': 'SetInt16ById'}
         for name in enabled:
@@ -159,11 +161,14 @@ class XArmDriver:
         async def handle(request, response):
             self.requests[name] += 1
             number = self.requests[name]
+            if name == 'set_servo_cartesian_aa':
+                self.setpoints.append((self.ex.now_ns(), np.array(request.pose[:3], dtype=float)))
             if number in self.lose.get(name, ()):
                 await Future()  # never answered (a request lost in a driver restart, a hung callback)
-            if self.answer_after_s:
+            latency = self.delay[name](number) if name in self.delay else self.answer_after_s
+            if latency:
                 answered = Future()
-                self.ex.schedule(self.ex.now_ns() + int(self.answer_after_s * 1e9), lambda: answered.set_result(None))
+                self.ex.schedule(self.ex.now_ns() + int(latency * 1e9), lambda: answered.set_result(None))
                 await answered
             refused = self.refuse.get(name)
             response.ret = 1 if refused is not None and refused(number) else self.ret.get(name, 0)
@@ -260,6 +265,48 @@ def test_xarm_ros2_a_lost_answer_is_counted_and_the_servo_stream_resumes(make_gr
     g.ex.spin_for(0.05)
     assert f'no answer within {ANSWER_TIMEOUT_S:g} s' in g.status[-1].backend_error
     assert g.ex.spin_until(lambda: episode.state.ended, 8.0) and episode.state.value == 'finished'
+
+
+def test_xarm_ros2_a_gripper_answered_after_the_arm_stopped_is_waited_for(make_graph):
+    """xarm_ros2 answers set_gripper_position only after the SDK has waited for the arm to stop (about
+    0.5 s even at rest): that is no failure, and the grasp state follows once ret 0 arrives."""
+    seen = []
+
+    def policy(obs, index):
+        seen.append(obs['observation/state'].copy())
+        return plus_x_then_close(obs, index)
+
+    g = make_graph(policy=policy, **ROS2)
+    driver = XArmDriver(g, 100.0, ALL_SERVICES)
+    driver.delay['set_gripper_position'] = lambda n: 0.55
+    g.ex.spin_for(0.6)
+    assert g.start(task='lift').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.state.ended, 10.0), episode.summary()
+    assert episode.state.value == 'finished' and episode.steps_executed == 40, episode.reason
+    assert episode.safety.counts['backend_error'] == 0
+    assert seen[0][6] == -1.0 and seen[-1][6] == 1.0  # closed once the driver said so
+
+
+def test_xarm_ros2_the_servo_stream_catches_up_after_a_stall_without_a_jump(make_graph):
+    """One setpoint answered 0.3 s late: the interpolated setpoint kept moving meanwhile, and sending it
+    as is made the arm jump about 30 mm in one 10 ms servo step."""
+    g = make_graph(**ROS2)
+    driver = XArmDriver(g, 100.0, ALL_SERVICES)
+    g.ex.spin_for(0.6)
+    assert g.start(task='long').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.steps_executed >= 5, 5.0)
+    slow = driver.requests['set_servo_cartesian_aa'] + 30
+    driver.delay['set_servo_cartesian_aa'] = lambda n: 0.3 if n == slow else 0.0
+    g.ex.spin_for(1.5)
+    xyz = np.array([p for _, p in driver.setpoints])  # request k is setpoints[k - 1]
+    steps = np.linalg.norm(np.diff(xyz, axis=0), axis=1)  # mm per servo step; steps[k - 1]: request k -> k + 1
+    stamps = np.array([t for t, _ in driver.setpoints])
+    assert (stamps[slow] - stamps[slow - 1]) / 1e9 >= 0.3  # the stall happened, right there
+    after, elsewhere = float(steps[slow - 1]), float(np.delete(steps, slow - 1).max())
+    assert elsewhere > 0.1 and after <= elsewhere * 1.2, (after, elsewhere)  # no larger than a normal step
+    assert episode.state.value == 'running' and episode.safety.counts['backend_error'] == 0
 
 
 def test_xarm_ros2_slow_joint_states_are_warned_about(make_graph, caplog):

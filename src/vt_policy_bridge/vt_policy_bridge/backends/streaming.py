@@ -38,6 +38,7 @@ class PoseInterpolator:
         self._start: Pose | None = None
         self._end: Pose | None = None
         self._t0 = 0.0
+        self._ramp_s = self.duration_s  # this ramp's length (longer after a stall: see ramp_from)
 
     @property
     def ready(self) -> bool:
@@ -46,12 +47,21 @@ class PoseInterpolator:
     def reset(self, pose: Pose, now_s: float) -> None:
         """Stand still at ``pose`` (the measured pose after connecting)."""
         self._start = self._end = pose
-        self._t0 = now_s
+        self._t0, self._ramp_s = now_s, self.duration_s
 
     def set_target(self, pose: Pose, now_s: float) -> None:
         """Ramp from wherever the setpoint is now to ``pose``."""
         current = self.setpoint(now_s) if self.ready else pose
-        self._start, self._end, self._t0 = current, pose, now_s
+        self._start, self._end, self._t0, self._ramp_s = current, pose, now_s, self.duration_s
+
+    def ramp_from(self, pose: Pose, now_s: float, duration_s: float) -> None:
+        """Ramp from ``pose`` (the last setpoint the arm was sent) to the current target over ``duration_s``.
+
+        After the stream stalled (a slow or lost answer) the setpoint kept moving while the arm did
+        not; sending it as is would make the arm jump the whole stall's way in one servo step.
+        """
+        if self._end is not None:
+            self._start, self._t0, self._ramp_s = pose, now_s, max(float(duration_s), self.duration_s)
 
     def hold(self, now_s: float) -> None:
         """Freeze at the current setpoint."""
@@ -61,7 +71,7 @@ class PoseInterpolator:
     def setpoint(self, now_s: float) -> Pose:
         if self._start is None or self._end is None:
             raise BackendError('no setpoint yet: the interpolator was never reset to the measured pose')
-        fraction = min(1.0, max(0.0, (now_s - self._t0) / self.duration_s))
+        fraction = min(1.0, max(0.0, (now_s - self._t0) / self._ramp_s))
         if fraction >= 1.0:
             return self._end
         position = self._start.position + fraction * (self._end.position - self._start.position)

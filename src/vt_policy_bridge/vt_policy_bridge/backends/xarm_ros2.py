@@ -6,8 +6,9 @@ pose in millimetres and radians; the gripper to ``<ns>/set_gripper_position``
 (``xarm_msgs/srv/GripperMove``, 0 closed .. 850 open). Servo mode executes only the latest
 setpoint, so, as with the SDK backend, targets are interpolated and the service is called at
 ``servo_rate_hz`` from a timer on the node's context; a call still pending when the next one is
-due is not stacked (counted as ``skipped``). A call unanswered for :data:`ANSWER_TIMEOUT_S` is given
-up on and counted as a failure (the stream then resumes from the measured pose). ``connect()`` puts the arm in mode 1 / state 0 via
+due is not stacked (counted as ``skipped``). A call unanswered in its time (:data:`ANSWER_TIMEOUT_S` for a
+setpoint, longer for the gripper and the setup calls) is given up on and counted as a failure; after
+any stall the stream catches up from the last setpoint it sent, at the targets' own speed. ``connect()`` puts the arm in mode 1 / state 0 via
 ``set_mode``/``set_state`` (and ``motion_enable``), and fails (:class:`BackendError` naming them, so
 the status shows it) when any of these services is missing: the arm would otherwise stay out of
 servo mode while the bridge "connected"; ``stop()`` sends ``set_state(4)``.
@@ -53,9 +54,16 @@ from vt_policy_bridge.rotations import matrix_to_rpy
 
 _LOG = logging.getLogger('vt.policy.xarm_ros2')
 
-#: a service call unanswered this long is given up on and counted as a failure (a lost answer must
-#: neither stall the servo stream for good nor keep every later command unconfirmed), seconds
+#: a servo setpoint unanswered this long is given up on and counted as a failure (a lost answer must
+#: neither stall the stream for good nor keep every later command unconfirmed), seconds
 ANSWER_TIMEOUT_S = 0.5
+#: the other calls' give-up times, seconds: xarm_ros2 answers ``set_gripper_position`` only after the
+#: SDK has waited for the arm to stop (about 0.5 s even when it stands still; longer while it moves),
+#: and within the request's own 10 s timeout; set_mode/set_state/motion_enable talk to the controller
+GRIPPER_ANSWER_TIMEOUT_S = 12.0
+SETUP_ANSWER_TIMEOUT_S = 2.0
+#: the stream counts as stalled when no setpoint went out for this many servo periods
+STALL_PERIODS = 2.5
 
 #: xarm_msgs service definitions (fields and defaults as in xarm_ros2's .srv files, comments dropped).
 XARM_SERVICES: dict[str, tuple[str, str]] = {
@@ -112,7 +120,8 @@ class XArmRos2Backend(RobotBackend):
         self._stopped = False
         self.calls = 0
         self.answered = 0  # calls whose answer (or failure) has arrived
-        self._unanswered: dict[int, tuple[float, str]] = {}  # call number -> (sent at, s; service)
+        self._unanswered: dict[int, tuple[float, str, float]] = {}  # call number -> (give up at, service, timeout), s
+        self._last_sent: tuple[Pose, float] | None = None  # the last setpoint streamed, and when (s)
         self.skipped = 0
         self.failures = 0
         self.last_error = ''
@@ -122,8 +131,9 @@ class XArmRos2Backend(RobotBackend):
         return self.options.clock_ns() / 1e9
 
     def _call(self, client: Any, srvtype: str, on_done: Callable[[Any, bool], None] | None = None,
-              **fields: Any) -> Any:
-        """Send a service request (counted); ``on_done(future, accepted)`` once its answer arrives."""
+              timeout_s: float = SETUP_ANSWER_TIMEOUT_S, **fields: Any) -> Any:
+        """Send a service request (counted); ``on_done(future, accepted)`` once its answer arrives, also
+        after it was given up on (``timeout_s`` without an answer: counted as a failure then)."""
         if not client.service_is_ready():
             self.failures += 1
             self.last_error = f'{client.srv_name} is not available (enabled in xarm_user_params.yaml?)'
@@ -132,18 +142,17 @@ class XArmRos2Backend(RobotBackend):
         future = client.call_async(new_message(f'{srvtype}_Request', **fields))
         self.calls += 1
         number = self.calls
-        self._unanswered[number] = (self._now_s(), client.srv_name)
+        self._unanswered[number] = (self._now_s() + timeout_s, client.srv_name, timeout_s)
 
         def check(done: Any) -> None:
             self.answered += 1
-            if self._unanswered.pop(number, None) is None:
-                return  # given up on (counted as a failure then): a late answer changes nothing
+            late = self._unanswered.pop(number, None) is None  # given up on: already counted as a failure
             error = done.exception()
             ret = getattr(done.result(), 'ret', 0) if error is None else None
             if error is not None or ret != 0:
-                self.failures += 1
+                self.failures += 0 if late else 1
                 self.last_error = f'{client.srv_name}: ' + (str(error) if error is not None else f'ret {ret}')
-                _LOG.warning('%s', self.last_error)
+                _LOG.warning('%s%s', self.last_error, ' (after it was given up on)' if late else '')
             if on_done is not None:
                 on_done(done, error is None and ret == 0)
 
@@ -215,32 +224,34 @@ class XArmRos2Backend(RobotBackend):
         return [*(float(v) for v in pose.position * 1000.0), *(float(v) for v in matrix_to_rpy(pose.rotation))]
 
     def _expire(self) -> None:
-        """Give up on calls unanswered for :data:`ANSWER_TIMEOUT_S`: each is a failure (counted, named)."""
+        """Give up on calls unanswered in their time: each is a failure (counted, named)."""
         if not self._unanswered:
             return
         now = self._now_s()
-        for number, (sent, name) in list(self._unanswered.items()):
-            if now - sent >= ANSWER_TIMEOUT_S:
+        for number, (due, name, timeout_s) in list(self._unanswered.items()):
+            if now >= due:
                 del self._unanswered[number]
                 self.failures += 1
-                self.last_error = f'{name}: no answer within {ANSWER_TIMEOUT_S:g} s'
+                self.last_error = f'{name}: no answer within {timeout_s:g} s'
                 _LOG.warning('%s', self.last_error)
 
     def _stream_once(self) -> None:
         self._expire()
         if self._stopped or not self.interpolator.ready:
             return
-        if self._pending is not None and not self._pending.done():
-            if self._pending_number in self._unanswered:
-                self.skipped += 1
-                return
-            # given up on: the arm has not been following the stream; resume from where it is
-            self.interpolator.reset(self._measured_pose() or self.interpolator.setpoint(self._now_s()),
-                                    self._now_s())
-        pose = self.interpolator.setpoint(self._now_s())
-        self._pending = self._call(self._pose_client, 'xarm_msgs/srv/MoveCartesian',
+        if self._pending is not None and not self._pending.done() and self._pending_number in self._unanswered:
+            self.skipped += 1
+            return
+        now = self._now_s()
+        if self._last_sent is not None and now - self._last_sent[1] > STALL_PERIODS / self.rate_hz:
+            # stalled (a slow or given-up answer): catch up from the last setpoint sent, at the speed
+            # the targets asked for, instead of jumping to where the ramp got to meanwhile
+            self.interpolator.ramp_from(self._last_sent[0], now, now - self._last_sent[1])
+        pose = self.interpolator.setpoint(now)
+        self._pending = self._call(self._pose_client, 'xarm_msgs/srv/MoveCartesian', None, ANSWER_TIMEOUT_S,
                                    pose=np.asarray(self._pose_values(pose), dtype=np.float32), timeout=-1.0, radius=-1.0)
         self._pending_number = self.calls
+        self._last_sent = (pose, now)
 
     def send_pose_target(self, pose: Pose) -> None:
         self._require_connected()
@@ -270,8 +281,8 @@ class XArmRos2Backend(RobotBackend):
             if ok and self.gripper_listener is not None:
                 self.gripper_listener(closure)
 
-        if self._call(self._gripper_client, 'xarm_msgs/srv/GripperMove', accepted, pos=pulses, wait=False,
-                      timeout=10.0) is None:
+        if self._call(self._gripper_client, 'xarm_msgs/srv/GripperMove', accepted, GRIPPER_ANSWER_TIMEOUT_S,
+                      pos=pulses, wait=False, timeout=10.0) is None:
             raise BackendError(f'xarm_ros2 backend: {self.last_error}')
 
     def hold(self) -> None:
@@ -295,3 +306,4 @@ class XArmRos2Backend(RobotBackend):
         self._setup_calls()
         self._stopped = False
         self.interpolator = PoseInterpolator(self.options.period_s)
+        self._last_sent = None  # the arm may have been moved by hand meanwhile: start from the measured pose
