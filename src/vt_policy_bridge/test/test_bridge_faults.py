@@ -176,18 +176,23 @@ class XArmDriver:
         return handle
 
 
+def states_seen() -> tuple[list[np.ndarray], Callable]:
+    """plus_x_then_close, keeping every observation/state it was given (the observed grasp state)."""
+    seen: list[np.ndarray] = []
+
+    def policy(obs, index):
+        seen.append(obs['observation/state'].copy())
+        return plus_x_then_close(obs, index)
+    return seen, policy
+
+
 ROS2 = {'backend': 'xarm_ros2', 'joint_states_topic': '/xarm/joint_states', 'zero_service': '',
         'execution_mode': 'sync', 'control_rate_hz': 10.0}
 ALL_SERVICES = ('set_servo_cartesian_aa', 'set_gripper_position', 'set_mode', 'set_state', 'motion_enable')
 
 
 def test_xarm_ros2_gripper_rate_does_not_make_observations_stale_and_grasp_follows_the_command(make_graph):
-    seen = []
-
-    def policy(obs, index):
-        seen.append(obs['observation/state'].copy())
-        return plus_x_then_close(obs, index)
-
+    seen, policy = states_seen()
     g = make_graph(policy=policy, **ROS2)
     driver = XArmDriver(g, 100.0, ALL_SERVICES)
     g.ex.spin_for(0.6)
@@ -207,12 +212,7 @@ def test_xarm_ros2_refused_commands_abort_the_episode_and_the_grasp_is_not_faked
     """Both services are off in xarm_ros2's default xarm_user_params.yaml; or the driver answers every
     setpoint ret 1 (a controller error). Neither may let the episode run to its step budget as
     ``finished``; an unsent gripper command must not become the observed grasp state."""
-    seen = []
-
-    def policy(obs, index):
-        seen.append(obs['observation/state'].copy())
-        return plus_x_then_close(obs, index)
-
+    seen, policy = states_seen()
     g = make_graph(policy=policy, **ROS2)
     driver = XArmDriver(g, 100.0, tuple(s for s in ALL_SERVICES if not (disabled and s == service)))
     if not disabled:
@@ -270,12 +270,7 @@ def test_xarm_ros2_a_lost_answer_is_counted_and_the_servo_stream_resumes(make_gr
 def test_xarm_ros2_a_gripper_answered_after_the_arm_stopped_is_waited_for(make_graph):
     """xarm_ros2 answers set_gripper_position only after the SDK has waited for the arm to stop (about
     0.5 s even at rest): that is no failure, and the grasp state follows once ret 0 arrives."""
-    seen = []
-
-    def policy(obs, index):
-        seen.append(obs['observation/state'].copy())
-        return plus_x_then_close(obs, index)
-
+    seen, policy = states_seen()
     g = make_graph(policy=policy, **ROS2)
     driver = XArmDriver(g, 100.0, ALL_SERVICES)
     driver.delay['set_gripper_position'] = lambda n: 0.55
