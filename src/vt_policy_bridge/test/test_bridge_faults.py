@@ -283,9 +283,8 @@ def test_xarm_ros2_a_gripper_answered_after_the_arm_stopped_is_waited_for(make_g
     assert seen[0][6] == -1.0 and seen[-1][6] == 1.0  # closed once the driver said so
 
 
-def test_xarm_ros2_the_servo_stream_catches_up_after_a_stall_without_a_jump(make_graph):
-    """One setpoint answered 0.3 s late: the interpolated setpoint kept moving meanwhile, and sending it
-    as is made the arm jump about 30 mm in one 10 ms servo step."""
+def _servo_steps(make_graph, stall_s: float) -> tuple[np.ndarray, int]:
+    """mm per servo step of a 'long' episode whose 30th setpoint after step 5 is answered ``stall_s`` late."""
     g = make_graph(**ROS2)
     driver = XArmDriver(g, 100.0, ALL_SERVICES)
     g.ex.spin_for(0.6)
@@ -293,15 +292,24 @@ def test_xarm_ros2_the_servo_stream_catches_up_after_a_stall_without_a_jump(make
     episode = g.node.episode
     assert g.ex.spin_until(lambda: episode.steps_executed >= 5, 5.0)
     slow = driver.requests['set_servo_cartesian_aa'] + 30
-    driver.delay['set_servo_cartesian_aa'] = lambda n: 0.3 if n == slow else 0.0
+    driver.delay['set_servo_cartesian_aa'] = lambda n: stall_s if n == slow else 0.0
     g.ex.spin_for(1.5)
-    xyz = np.array([p for _, p in driver.setpoints])  # request k is setpoints[k - 1]
-    steps = np.linalg.norm(np.diff(xyz, axis=0), axis=1)  # mm per servo step; steps[k - 1]: request k -> k + 1
-    stamps = np.array([t for t, _ in driver.setpoints])
-    assert (stamps[slow] - stamps[slow - 1]) / 1e9 >= 0.3  # the stall happened, right there
-    after, elsewhere = float(steps[slow - 1]), float(np.delete(steps, slow - 1).max())
-    assert elsewhere > 0.1 and after <= elsewhere * 1.2, (after, elsewhere)  # no larger than a normal step
     assert episode.state.value == 'running' and episode.safety.counts['backend_error'] == 0
+    stamps = np.array([t for t, _ in driver.setpoints])
+    assert (stamps[slow] - stamps[slow - 1]) / 1e9 >= stall_s  # request k is setpoints[k - 1]
+    xyz = np.array([p for _, p in driver.setpoints])
+    return np.linalg.norm(np.diff(xyz, axis=0), axis=1), slow  # steps[k - 1]: request k -> k + 1
+
+
+def test_xarm_ros2_the_servo_stream_catches_up_after_a_stall_without_a_jump(make_graph):
+    """One setpoint answered 0.3 s late: the interpolated setpoint kept moving meanwhile, and sending it
+    as is made the arm jump 10-30 mm in one 10 ms servo step. After the stall the stream catches up at
+    the speed the same episode moves at without one."""
+    stalled, slow = _servo_steps(make_graph, 0.3)
+    smooth, _ = _servo_steps(make_graph, 0.0)
+    window = slice(slow - 1, slow + 60)
+    assert stalled[window].max() <= 1.5 * smooth[slow - 40 : slow + 60].max() + 0.1, (
+        stalled[window].max(), smooth[slow - 40 : slow + 60].max())
 
 
 def test_xarm_ros2_slow_joint_states_are_warned_about(make_graph, caplog):

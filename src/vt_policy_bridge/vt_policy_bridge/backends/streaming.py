@@ -50,9 +50,12 @@ class PoseInterpolator:
         self._t0, self._ramp_s = now_s, self.duration_s
 
     def set_target(self, pose: Pose, now_s: float) -> None:
-        """Ramp from wherever the setpoint is now to ``pose``."""
+        """Ramp from wherever the setpoint is now to ``pose`` (over the control period, or what is left
+        of a longer catch-up ramp, so that a new target does not speed the catch-up up)."""
         current = self.setpoint(now_s) if self.ready else pose
-        self._start, self._end, self._t0, self._ramp_s = current, pose, now_s, self.duration_s
+        remaining = self._t0 + self._ramp_s - now_s if self.ready else 0.0
+        self._start, self._end, self._t0 = current, pose, now_s
+        self._ramp_s = max(self.duration_s, remaining)
 
     def ramp_from(self, pose: Pose, now_s: float, duration_s: float) -> None:
         """Ramp from ``pose`` (the last setpoint the arm was sent) to the current target over ``duration_s``.
