@@ -185,11 +185,41 @@ def test_hold_freezes_the_setpoint():
     backend.connect()
     backend.send_pose_target(Pose(np.array([0.42, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
     clock.t += 0.05
+    backend.streamer.step()  # halfway (the thread streams at 200 Hz)
     backend.hold()
     for _ in range(3):
         clock.t += 0.05
         backend.streamer.step()
         assert apis[0].calls[-1][1][0][0] == pytest.approx(410.0)
+
+
+def test_a_blocked_send_neither_lunges_nor_moves_on_after_a_hold():
+    """A setpoint send that blocked 0.3 s (a slow link) left the ramp ahead of the arm; sent as is, the
+    arm jumped ~90 mm in one servo step. Setpoints stay within the safety limits' speed of the last
+    one sent, and a hold stands where the arm was last sent, not where the ramp had got to."""
+    from vt_policy_bridge.backends.streaming import StreamLimit
+
+    backend, apis, clock = make()
+    backend.streamer.limit = StreamLimit.from_steps(0.03, 0.15, 0.1)  # the bridge's defaults: 0.375 m/s
+    backend.connect()
+    dt = backend.streamer.period_s
+
+    def sent_x() -> float:
+        return apis[0].calls[-1][1][0][0]
+
+    backend.send_pose_target(Pose(np.array([0.43, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
+    clock.t += dt
+    backend.streamer.step()
+    before = sent_x()
+    clock.t += 0.3  # the next send comes 0.3 s late: the ramp has reached the target meanwhile
+    backend.streamer.step()
+    assert sent_x() - before <= 375.0 * dt * 1.001  # mm: one step at the speed bound, not the 27 mm left
+    backend.hold()
+    held = sent_x()
+    for _ in range(5):
+        clock.t += dt
+        backend.streamer.step()
+        assert sent_x() == pytest.approx(held)
 
 
 def test_streaming_thread_runs_at_the_configured_rate():

@@ -245,6 +245,25 @@ def test_xarm_ros2_isolated_refusals_from_a_slow_driver_do_not_add_up(make_graph
     assert episode.safety.counts['backend_error'] >= 2  # each refusal is counted, none ends the episode
 
 
+def test_xarm_ros2_setpoint_refusals_do_not_resend_the_slow_gripper(make_graph):
+    """Each failure used to re-send the gripper command, whose answer (about 0.5 s: xarm_ros2 waits for
+    the arm to stop) then kept every later command unconfirmed, so refusals 0.6 s apart added up to an
+    abort. Only a failed gripper command is sent again."""
+    g = make_graph(**ROS2)
+    driver = XArmDriver(g, 100.0, ALL_SERVICES)
+    driver.delay['set_gripper_position'] = lambda n: 0.55
+    g.ex.spin_for(0.6)
+    assert g.start(task='long').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: driver.requests['set_gripper_position'] >= 2, 5.0)  # opened, then closed
+    first = driver.requests['set_servo_cartesian_aa'] + 20
+    refused = {first, first + 60, first + 120}  # 0.6 s apart at 100 Hz
+    driver.refuse['set_servo_cartesian_aa'] = lambda n: n in refused
+    g.ex.spin_for(2.5)
+    assert episode.state.value == 'running', episode.reason
+    assert episode.safety.counts['backend_error'] == 3 and driver.requests['set_gripper_position'] == 2
+
+
 def test_xarm_ros2_a_lost_answer_is_counted_and_the_servo_stream_resumes(make_graph):
     """A servo call the driver never answers used to stop the stream for good, silently: the episode
     ended "finished" with the arm frozen. It is given up after ANSWER_TIMEOUT_S, counted, shown."""

@@ -13,6 +13,7 @@ from typing import Any
 
 from vt_msgs_py.errors import ConfigError
 from vt_policy_bridge.backends import BackendOptions, RobotBackend, backend_class, make_backend
+from vt_policy_bridge.backends.streaming import StreamLimit
 from vt_policy_bridge.kinematics import EeKinematics
 from vt_policy_bridge.openpi.client import ClientConfig
 from vt_policy_bridge.safety import SafetyLimits
@@ -118,8 +119,10 @@ def build_backend(p: Any, period_s: float, clock_ns: Callable[[], int], kinemati
             raise ConfigError('bridge_node parameters', 'dry_run_initial_joints',
                               f'{len(p.dry_run_initial_joints)} values for {len(p.arm_joints)} arm joints')
         initial = dict(zip(p.arm_joints, p.dry_run_initial_joints, strict=True))
+    limit = StreamLimit.from_steps(p.max_step_translation_m, p.max_step_rotation_rad, period_s)
     options = BackendOptions(clock_ns=clock_ns, arm_joints=tuple(p.arm_joints), period_s=period_s,
-                             settings=backend_settings(p), kinematics=kinematics, ctx=ctx, initial_joints=initial)
+                             settings=backend_settings(p), kinematics=kinematics, ctx=ctx, initial_joints=initial,
+                             stream_limit=limit)
     return make_backend(p.backend, options)
 
 

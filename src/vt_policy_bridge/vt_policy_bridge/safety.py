@@ -145,6 +145,7 @@ class SafetyLayer:
         self.consecutive_failures = 0
         self._unconfirmed = False  # a command was sent whose success is not known yet
         self._confirm_at = 0  # ... known once the backend's health().settled reaches this
+        self._gripper_failures_seen = 0  # health().gripper_failures already acted on
         #: the last robot command error ('' before the first)
         self.last_backend_error = ''
         self._failures_seen = 0  # the backend's health().failures already counted (check_backend)
@@ -204,11 +205,13 @@ class SafetyLayer:
         """Start a new count (episode start): earlier faults of the backend are not this episode's."""
         self.consecutive_failures = 0
         self._unconfirmed = False
-        self._failures_seen = self.backend.health().failures
+        health = self.backend.health()
+        self._failures_seen, self._gripper_failures_seen = health.failures, health.gripper_failures
 
     def check_backend(self, stamp_ns: int) -> bool:
         """Once per tick: new ``health().failures`` (streamed setpoints, service answers: never raised into
-        :meth:`send`) are a failed command (counted, held, gripper re-sent next); True then (caller holds).
+        :meth:`send`) are a failed command (counted, held; the gripper command re-sent next when it was
+        the one that failed); True then (caller holds).
 
         A sent command counts as gone through (resetting :attr:`consecutive_failures`) only here, once
         no failure grew and the calls it made are answered (``health().settled``): a service refusal
@@ -222,7 +225,9 @@ class SafetyLayer:
                 self._unconfirmed = False
             return False
         self._unconfirmed = False
-        self._gripper_sent = None
+        if health.gripper_failures > self._gripper_failures_seen:  # the gripper command itself failed: again
+            self._gripper_sent = None
+        self._gripper_failures_seen = health.gripper_failures
         self._command_failed(BackendError(health.last_error or f'{self.backend.name}: a command failed'), stamp_ns)
         return True
 

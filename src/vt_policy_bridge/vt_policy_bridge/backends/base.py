@@ -61,12 +61,15 @@ class BackendHealth:
         0 for one whose calls fail or succeed before they return.
     :param settled: every call up to this number has been answered or given up on: a command is
         known to have gone through once ``settled`` reaches the ``issued`` count read right after it.
+    :param gripper_failures: those of ``failures`` that were gripper commands answered with a refusal
+        or not in time (the gripper command is then sent again; other failures leave it alone).
     """
 
     failures: int = 0
     last_error: str = ''
     issued: int = 0
     settled: int = 0
+    gripper_failures: int = 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,6 +83,7 @@ class BackendOptions:
     :param kinematics: an :class:`~vt_policy_bridge.kinematics.EeKinematics` (dry-run needs it).
     :param ctx: the node's context (the xarm_ros2 backend creates service clients on it).
     :param initial_joints: starting joint positions of simulated backends, radians.
+    :param stream_limit: the speed bound of streamed setpoints.
     """
 
     clock_ns: Any
@@ -89,6 +93,9 @@ class BackendOptions:
     kinematics: Any = None
     ctx: Any = None
     initial_joints: Mapping[str, float] | None = None
+    #: how fast a streamed servo setpoint may move (:class:`~vt_policy_bridge.backends.streaming.StreamLimit`):
+    #: the safety layer's step limits over the control period; ``None``: unbounded
+    stream_limit: Any = None
 
 
 class RobotBackend(abc.ABC):

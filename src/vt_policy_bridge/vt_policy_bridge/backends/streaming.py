@@ -20,9 +20,45 @@ import numpy as np
 
 from vt_policy_bridge.actions import Pose
 from vt_policy_bridge.errors import BackendError
-from vt_policy_bridge.rotations import interpolate_rotation
+from vt_policy_bridge.rotations import interpolate_rotation, rotation_angle
 
 _LOG = logging.getLogger('vt.policy.streaming')
+
+
+@dataclasses.dataclass(frozen=True)
+class StreamLimit:
+    """How fast a streamed setpoint may move: the safety layer's per-step limits over the control period.
+
+    Every setpoint the arm is sent stays within this of the one before (:func:`limited`), whatever
+    the ramp does: after a stalled send the ramp is ahead of the arm, and servo mode executes each
+    setpoint at once (an unbounded step is a lunge).
+    """
+
+    translation_m_s: float
+    rotation_rad_s: float
+
+    @classmethod
+    def from_steps(cls, translation_m: float, rotation_rad: float, period_s: float, margin: float = 1.25) -> StreamLimit:
+        """From per-control-step limits (``max_step_translation_m``, ``max_step_rotation_rad``); the margin
+        keeps the ramp's own motion at the cap (sampled with timer jitter) from being clamped."""
+        return cls(margin * translation_m / period_s, margin * rotation_rad / period_s)
+
+
+def limited(last: Pose, setpoint: Pose, dt_s: float, limit: StreamLimit | None) -> Pose:
+    """``setpoint``, or the point on the way to it from ``last`` that ``limit`` allows in ``dt_s``."""
+    if limit is None:
+        return setpoint
+    step = setpoint.position - last.position
+    distance = float(np.linalg.norm(step))
+    angle = rotation_angle(setpoint.rotation @ last.rotation.T)
+    fraction = 1.0
+    if distance > limit.translation_m_s * dt_s:
+        fraction = limit.translation_m_s * dt_s / distance
+    if angle > limit.rotation_rad_s * dt_s:
+        fraction = min(fraction, limit.rotation_rad_s * dt_s / angle)
+    if fraction >= 1.0:
+        return setpoint
+    return Pose(last.position + fraction * step, interpolate_rotation(last.rotation, setpoint.rotation, fraction))
 
 
 class PoseInterpolator:
@@ -99,7 +135,7 @@ class ServoStreamer:
     """
 
     def __init__(self, send: Callable[[Pose], None], interpolator: PoseInterpolator, rate_hz: float,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, limit: StreamLimit | None = None) -> None:
         if rate_hz < 100:
             raise ValueError(f'servo streaming needs >= 100 Hz, got {rate_hz!r} Hz')
         self._send = send
@@ -112,6 +148,9 @@ class ServoStreamer:
         self._paused = threading.Event()
         self._thread: threading.Thread | None = None
         self._last_send: float | None = None
+        self.limit = limit
+        #: the last setpoint sent (what the arm was told), under :attr:`lock`
+        self.last_pose: Pose | None = None
 
     def step(self, now_s: float | None = None) -> Pose | None:
         """Send one setpoint (what the thread does every period); returns it, or None if paused."""
@@ -122,6 +161,8 @@ class ServoStreamer:
             if not self.interpolator.ready:
                 return None
             pose = self.interpolator.setpoint(now)
+            if self.last_pose is not None:  # a send that blocked left the ramp ahead: no lunge to it
+                pose = limited(self.last_pose, pose, self.period_s, self.limit)
         try:
             self._send(pose)
         except BackendError as exc:
@@ -132,8 +173,23 @@ class ServoStreamer:
         if self._last_send is not None:
             self.stats.max_gap_s = max(self.stats.max_gap_s, now - self._last_send)
         self._last_send = now
+        with self.lock:
+            self.last_pose = pose
         self.stats.sent += 1
         return pose
+
+    def hold(self, now_s: float) -> None:
+        """Stand still where the arm was last sent (not where the ramp got to: ahead of it after a stall)."""
+        with self.lock:
+            if self.last_pose is not None and self.interpolator.ready:
+                self.interpolator.reset(self.last_pose, now_s)
+            else:
+                self.interpolator.hold(now_s)
+
+    def forget(self) -> None:
+        """The arm may have moved without us (e-stop, reconnect): the next setpoint is not limited."""
+        with self.lock:
+            self.last_pose = None
 
     def start(self) -> None:
         if self._thread is not None:

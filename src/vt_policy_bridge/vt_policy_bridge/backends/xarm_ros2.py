@@ -48,7 +48,7 @@ from vt_policy_bridge.backends.base import (
     RobotBackend,
     RobotState,
 )
-from vt_policy_bridge.backends.streaming import PoseInterpolator, pose_to_mm_aa
+from vt_policy_bridge.backends.streaming import PoseInterpolator, limited, pose_to_mm_aa
 from vt_policy_bridge.errors import BackendError
 from vt_policy_bridge.rotations import matrix_to_rpy
 
@@ -124,6 +124,7 @@ class XArmRos2Backend(RobotBackend):
         self._last_sent: tuple[Pose, float] | None = None  # the last setpoint streamed, and when (s)
         self.skipped = 0
         self.failures = 0
+        self.gripper_failures = 0
         self.last_error = ''
 
     # --- service plumbing -------------------------------------------------------------------------
@@ -151,6 +152,7 @@ class XArmRos2Backend(RobotBackend):
             ret = getattr(done.result(), 'ret', 0) if error is None else None
             if error is not None or ret != 0:
                 self.failures += 0 if late else 1
+                self.gripper_failures += int(not late and client is self._gripper_client)
                 self.last_error = f'{client.srv_name}: ' + (str(error) if error is not None else f'ret {ret}')
                 _LOG.warning('%s%s', self.last_error, ' (after it was given up on)' if late else '')
             if on_done is not None:
@@ -232,6 +234,7 @@ class XArmRos2Backend(RobotBackend):
             if now >= due:
                 del self._unanswered[number]
                 self.failures += 1
+                self.gripper_failures += int(name == self._gripper_client.srv_name)
                 self.last_error = f'{name}: no answer within {timeout_s:g} s'
                 _LOG.warning('%s', self.last_error)
 
@@ -248,6 +251,8 @@ class XArmRos2Backend(RobotBackend):
             # the targets asked for, instead of jumping to where the ramp got to meanwhile
             self.interpolator.ramp_from(self._last_sent[0], now, now - self._last_sent[1])
         pose = self.interpolator.setpoint(now)
+        if self._last_sent is not None:  # never further from the last setpoint than the safety limits' speed
+            pose = limited(self._last_sent[0], pose, 1.0 / self.rate_hz, self.options.stream_limit)
         self._pending = self._call(self._pose_client, 'xarm_msgs/srv/MoveCartesian', None, ANSWER_TIMEOUT_S,
                                    pose=np.asarray(self._pose_values(pose), dtype=np.float32), timeout=-1.0, radius=-1.0)
         self._pending_number = self.calls
@@ -286,7 +291,11 @@ class XArmRos2Backend(RobotBackend):
             raise BackendError(f'xarm_ros2 backend: {self.last_error}')
 
     def hold(self) -> None:
-        self.interpolator.hold(self._now_s())
+        """Stand still where the arm was last sent (the ramp is ahead of it while a setpoint is stalled)."""
+        if self._last_sent is not None and self.interpolator.ready:
+            self.interpolator.reset(self._last_sent[0], self._now_s())
+        else:
+            self.interpolator.hold(self._now_s())
 
     def stop(self) -> Any:
         """``set_state(4)``; returns its future (the driver's ``ret``), raises when it cannot be sent."""
@@ -299,7 +308,8 @@ class XArmRos2Backend(RobotBackend):
     def health(self) -> BackendHealth:
         self._expire()
         settled = min(self._unanswered) - 1 if self._unanswered else self.calls
-        return BackendHealth(self.failures, self.last_error, issued=self.calls, settled=settled)
+        return BackendHealth(self.failures, self.last_error, issued=self.calls, settled=settled,
+                             gripper_failures=self.gripper_failures)
 
     def clear_stop(self) -> None:
         """Re-enable (the setup calls); :raises BackendError: when their services are missing."""

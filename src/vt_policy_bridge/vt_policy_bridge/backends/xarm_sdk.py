@@ -112,7 +112,7 @@ class XArmSdkBackend(RobotBackend):
         self._lock = threading.RLock()
         self.interpolator = PoseInterpolator(options.period_s)
         self.streamer = ServoStreamer(self._send_servo, self.interpolator, float(settings.get('servo_rate_hz', 200.0)),
-                                      self._clock)
+                                      self._clock, options.stream_limit)
         self._last_target: Pose | None = None
         self.faults = 0
         self.last_error = ''
@@ -187,8 +187,9 @@ class XArmSdkBackend(RobotBackend):
                 self.api.disconnect()
             self.api = None
             raise
-        with self.streamer.lock:
+        with self.streamer.lock:  # the measured pose: where the ramp and the speed bound start
             self.interpolator.reset(mm_aa_to_pose(pose), self._clock())
+            self.streamer.last_pose = mm_aa_to_pose(pose)
         self._connected = True
         if self.mode == SERVO_MODE and self._use_thread:
             self.streamer.start()
@@ -285,8 +286,7 @@ class XArmSdkBackend(RobotBackend):
         if not self._connected:
             return
         if self.mode == SERVO_MODE:
-            with self.streamer.lock:
-                self.interpolator.hold(self._clock())
+            self.streamer.hold(self._clock())
         else:
             self._last_target = None
 
@@ -314,6 +314,7 @@ class XArmSdkBackend(RobotBackend):
         self._enable()
         _, pose = self._call('get_position_aa', is_radian=True)
         self._check_tcp(pose, self._read_arm_by_command())
-        with self.streamer.lock:
+        with self.streamer.lock:  # the measured pose: where the ramp and the speed bound start
             self.interpolator.reset(mm_aa_to_pose(pose), self._clock())
+            self.streamer.last_pose = mm_aa_to_pose(pose)
         self.streamer.resume()
