@@ -147,3 +147,17 @@ def test_a_chunk_with_a_damaged_header_is_skipped_by_its_index(bag: Path, at: in
     assert text.startswith(f'{path}: byte {bad.chunk_start_offset}: ') and 'skipped this chunk' in text
     assert re.search(why, text), text
     assert stats.skipped_chunks == 1
+
+
+def test_an_in_memory_stream_with_a_damaged_chunk_header_is_read_like_the_file(tmp_path: Path) -> None:
+    path = _copy(SAMPLE, tmp_path / 'damaged')
+    bad = _chunks(path)[0]
+    _flip(path, bad.chunk_start_offset + 1 + 8 + 8 + 8 + 8 + 4 + 2)
+    from_file, _, _ = _read(path)
+    stats = ReadStats()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        from_memory = [(m.topic, m.log_time_ns, bytes(m.data))
+                       for m in open_bag(io.BytesIO(path.read_bytes()), stats=stats)]
+    assert from_memory == from_file and stats.skipped_chunks == 1
+    assert [w.category for w in caught] == [BagCorruptChunkWarning]

@@ -67,14 +67,17 @@ def test_a_signal_ignored_on_entry_stays_ignored() -> None:
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
 
-def test_nothing_interrupts_a_finish() -> None:
+def test_nothing_interrupts_a_finish_but_a_third_ctrl_c() -> None:
     """A run that ended by itself is not stopping yet: a SIGTERM (or Ctrl-C) during its bag's finish
-    used to raise there and leave the bag without its summary."""
+    used to raise there and leave the bag without its summary. A user who insists (a disk that never
+    takes the last chunk) gets out with the third Ctrl-C."""
     with stop_signals_interrupt():
         with finishing():
-            for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
-                os.kill(os.getpid(), sig)  # ignored, all of them
-            assert all(signal.getsignal(s) == signal.SIG_IGN for s in (*STOP_SIGNALS, signal.SIGINT))
+            for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT, signal.SIGINT):
+                os.kill(os.getpid(), sig)  # ignored or counted, all of them
+            assert all(signal.getsignal(s) == signal.SIG_IGN for s in STOP_SIGNALS)
+            with pytest.raises(KeyboardInterrupt, match='finish abandoned'):
+                os.kill(os.getpid(), signal.SIGINT)
         assert callable(signal.getsignal(signal.SIGTERM))  # the once-handler is back for the rest
         assert signal.getsignal(signal.SIGINT) == signal.default_int_handler
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL

@@ -17,6 +17,7 @@ own "already stopping" state.
 from __future__ import annotations
 
 import contextlib
+import logging
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -24,6 +25,9 @@ from typing import Any
 
 STOP_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGTERM,) + (
     (signal.SIGHUP,) if hasattr(signal, 'SIGHUP') else ())
+#: Ctrl-C presses during a finish that abandon it
+ABANDON_AFTER_PRESSES = 3
+_LOG = logging.getLogger('vt.stop_signals')
 
 
 def once_as_interrupt() -> Callable[[int, Any], None]:
@@ -46,7 +50,9 @@ def once_as_interrupt() -> Callable[[int, Any], None]:
 @contextlib.contextmanager
 def finishing() -> Iterator[None]:
     """Within the block (a command finishing its output: closing an episode, writing a bag's summary),
-    every stop signal and Ctrl-C are ignored, so that none can cut the output short; restored after.
+    stop signals are ignored and Ctrl-C is only counted, so that none cuts the output short by accident;
+    restored after. The :data:`ABANDON_AFTER_PRESSES`-th Ctrl-C abandons the finish (a disk that never
+    takes the last chunk must not leave a user no way out but SIGKILL).
 
     A command whose run ended by itself (``--duration``, the end of a bag) is not "stopping" yet, so
     without this a supervisor's SIGTERM landing in its finish would raise there.
@@ -54,7 +60,18 @@ def finishing() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (*STOP_SIGNALS, signal.SIGINT)}
+    presses = [0]
+
+    def on_ctrl_c(signum: int, frame: Any) -> None:
+        presses[0] += 1
+        if presses[0] >= ABANDON_AFTER_PRESSES:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            raise KeyboardInterrupt('finish abandoned')
+        _LOG.warning('finishing the recording; Ctrl-C %d more time(s) abandons it (the file then lacks its '
+                     'summary)', ABANDON_AFTER_PRESSES - presses[0])
+
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS}
+    previous[signal.SIGINT] = signal.signal(signal.SIGINT, on_ctrl_c)
     try:
         yield
     finally:

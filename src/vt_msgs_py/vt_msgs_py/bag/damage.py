@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import os
 import struct
 import warnings
 from typing import IO
@@ -94,8 +93,10 @@ def unreadable_indexed_chunk(name: str, index: ChunkIndex, stream: IO[bytes], pr
     extent of the chunk lies inside the file, so that the next chunk is found by the index; else the
     index is not to be trusted either and the read ends (:class:`BagError`)."""
     text = f'{name}: byte {index.chunk_start_offset}: {problem}'
-    try:
-        size = os.fstat(stream.fileno()).st_size
+    try:  # by seeking, so that an in-memory stream is judged like a file
+        here = stream.tell()
+        size = stream.seek(0, io.SEEK_END)
+        stream.seek(here)
     except (OSError, AttributeError, io.UnsupportedOperation):
         return BagError(text)
     if index.chunk_length > 0 and index.chunk_start_offset + index.chunk_length <= size:
