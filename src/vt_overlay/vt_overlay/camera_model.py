@@ -13,7 +13,6 @@ field of view, where the distortion polynomial folds back into the image.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from typing import Any
 
@@ -21,22 +20,17 @@ import cv2
 import numpy as np
 
 from vt_msgs_py.errors import ConfigError
+from vt_overlay.kernels import project_points
 
 _COEFFS = {'plumb_bob': 5, 'rational_polynomial': 8, 'equidistant': 4}
 #: Closest depth a point may have and still be drawn, metres (the camera plane itself projects to infinity).
 MIN_DEPTH_M = 1e-3
-#: projected coordinates are clamped to +-MAX_PIXEL when a point is nearer than BOUNDED_DEPTH_M (beyond it, a
-#: point within a few hundred metres of the optical axis stays inside that bound for any fx below 1e4 px).
-BOUNDED_DEPTH_M = 0.05
+#: projected coordinates are clamped to +-MAX_PIXEL (a point almost on the camera plane projects to infinity)
 MAX_PIXEL = 1e5
 
 
-@functools.lru_cache(maxsize=32)
-def _all_true(shape: tuple[int, ...]) -> np.ndarray:
-    """A shared read-only all-True mask (every point valid: no per-frame allocation)."""
-    mask = np.ones(shape, dtype=bool)
-    mask.setflags(write=False)
-    return mask
+#: the projection kernel's "no readings"
+_NO_READINGS = np.zeros((0, 0, 3))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -181,23 +175,16 @@ class CameraModel:
     def project_projective(points: np.ndarray, km: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
         """Undistorted projection of (F, M, 3) points with (F, 3, 4) matrices ``K @ cam_M_frame[:3]``.
 
-        The per-frame path of an undistorted camera: one product per frame, then the division
-        by depth. Points at or behind the camera plane are culled (``valid`` False); coordinates stay
-        within +-:data:`MAX_PIXEL` (clamped when a point is nearer than :data:`BOUNDED_DEPTH_M`).
+        The compiled kernel the overlay's per-frame path uses (:func:`vt_overlay.kernels.project_points`,
+        with no readings): points at or behind the camera plane are culled (``valid`` False), and
+        coordinates stay within +-:data:`MAX_PIXEL`.
 
         :return: ``(uv, valid, all_valid)``: (F, M, 2) pixels, (F, M), and whether every point is valid.
         """
-        uvw = np.matmul(points, km[:, :, :3].transpose(0, 2, 1))
-        uvw += km[:, None, :, 3]
-        z = uvw[..., 2:]
-        near = float(np.minimum.reduce(z, axis=None))
-        if near > MIN_DEPTH_M:  # the common case: every point in front
-            uv, valid, all_valid = uvw[..., :2] / z, _all_true(z.shape[:-1]), True
-        else:
-            uv, valid, all_valid = uvw[..., :2] * (1.0 / np.where(z > MIN_DEPTH_M, z, 1.0)), z[..., 0] > MIN_DEPTH_M, False
-        if near < BOUNDED_DEPTH_M:  # a point almost on the camera plane projects (almost) to infinity
-            np.clip(uv, -MAX_PIXEL, MAX_PIXEL, out=uv)
-        return uv, valid, all_valid
+        # fresh C-contiguous float64 copies: the argument types warm_up() compiled (callers pass views)
+        pts = np.array(points, dtype=np.float64, order='C')
+        return project_points(pts, np.zeros((pts.shape[1], 0)), _NO_READINGS, np.array(km, dtype=np.float64, order='C'),
+                              MIN_DEPTH_M, MAX_PIXEL)
 
     def project_cv2(self, points: np.ndarray) -> np.ndarray:
         """The same projection through ``cv2.projectPoints`` (reference for tests; no culling)."""

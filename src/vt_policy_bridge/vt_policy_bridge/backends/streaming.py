@@ -186,11 +186,6 @@ class ServoStreamer:
             else:
                 self.interpolator.hold(now_s)
 
-    def forget(self) -> None:
-        """The arm may have moved without us (e-stop, reconnect): the next setpoint is not limited."""
-        with self.lock:
-            self.last_pose = None
-
     def start(self) -> None:
         if self._thread is not None:
             return

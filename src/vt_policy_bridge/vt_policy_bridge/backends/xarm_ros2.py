@@ -8,7 +8,8 @@ setpoint, so, as with the SDK backend, targets are interpolated and the service 
 ``servo_rate_hz`` from a timer on the node's context; a call still pending when the next one is
 due is not stacked (counted as ``skipped``). A call unanswered in its time (:data:`ANSWER_TIMEOUT_S` for a
 setpoint, longer for the gripper and the setup calls) is given up on and counted as a failure; after
-any stall the stream catches up from the last setpoint it sent, at the targets' own speed. ``connect()`` puts the arm in mode 1 / state 0 via
+any stall the stream catches up from the last setpoint it sent, at the targets' own speed and never
+faster than the safety step limits allow (``stream_limit``). ``connect()`` puts the arm in mode 1 / state 0 via
 ``set_mode``/``set_state`` (and ``motion_enable``), and fails (:class:`BackendError` naming them, so
 the status shows it) when any of these services is missing: the arm would otherwise stay out of
 servo mode while the bridge "connected"; ``stop()`` sends ``set_state(4)``.
