@@ -108,7 +108,10 @@ def test_a_failing_robot_command_is_counted_holds_and_aborts_the_episode(make_gr
     later = [c for c in api.calls if c[0] in ('set_servo_cartesian_aa', 'set_position_aa')][len(poses):]
     assert all(c[1][0] == poses[-1][1][0] for c in later)
     if mode == 1:  # the failing gripper went first: the arm did not take the step without its grasp
-        assert poses[-1][1][0][0] == pytest.approx(START_MM_AA[0] + 0.8 * 5.0 * steps, abs=0.5)
+        # (it holds where it was last streamed: on the way to the last executed step's target, a few
+        # 200 Hz setpoints short of it when the streaming thread ran late)
+        reached = START_MM_AA[0] + 0.8 * 5.0 * steps
+        assert reached - 0.8 * 5.0 <= poses[-1][1][0][0] <= reached + 0.5
 
 
 def test_failing_streamed_setpoints_abort_the_episode(make_graph, sdk_arm):
