@@ -289,6 +289,61 @@ def test_xarm_ros2_a_lost_answer_is_counted_and_the_servo_stream_resumes(make_gr
     assert g.ex.spin_until(lambda: episode.state.ended, 8.0) and episode.state.value == 'finished'
 
 
+SHORT_LATE_WINDOW_S = 2.0  # LATE_ANSWER_WINDOW_S (10 s) shortened, to keep the tests short
+
+
+def running_with_short_late_window(make_graph, monkeypatch) -> tuple[Graph, XArmDriver]:
+    """An xarm_ros2 episode running against the driver double, late answers taken for SHORT_LATE_WINDOW_S."""
+    from vt_policy_bridge.backends import xarm_ros2
+
+    monkeypatch.setattr(xarm_ros2, 'LATE_ANSWER_WINDOW_S', SHORT_LATE_WINDOW_S)
+    g = make_graph(**ROS2)
+    driver = XArmDriver(g, 100.0, ALL_SERVICES)
+    g.ex.spin_for(0.6)
+    assert g.start(task='long').success
+    return g, driver
+
+
+def test_xarm_ros2_calls_a_hung_driver_never_answers_are_dropped_from_the_client(make_graph, monkeypatch):
+    """A driver that takes every setpoint and never answers (a hung callback; it is still discovered):
+    each call is given up on after ANSWER_TIMEOUT_S, so the stream sends about two a second, and
+    rclpy kept every one of them pending for as long as the bridge ran. Now a call is listened to
+    for LATE_ANSWER_WINDOW_S after its give-up, then removed from the client."""
+    from vt_policy_bridge.backends.xarm_ros2 import ANSWER_TIMEOUT_S
+
+    g, driver = running_with_short_late_window(make_graph, monkeypatch)
+    backend, client = g.node.backend, g.node.backend._pose_client
+    driver.lose['set_servo_cartesian_aa'] = set(range(driver.requests['set_servo_cartesian_aa'] + 1, 10**6))
+    hung_for = SHORT_LATE_WINDOW_S + 6.0
+    g.ex.spin_for(hung_for)
+    sent = driver.requests['set_servo_cartesian_aa']
+    assert sent >= hung_for / ANSWER_TIMEOUT_S - 2  # given up on one after another: the leak's rate
+    bound = (ANSWER_TIMEOUT_S + SHORT_LATE_WINDOW_S) / ANSWER_TIMEOUT_S + 2
+    assert len(client.pending) <= bound < sent / 1.5
+    assert backend.forgotten >= (hung_for - SHORT_LATE_WINDOW_S - 1.0) / ANSWER_TIMEOUT_S - 2
+
+
+def test_xarm_ros2_a_late_answer_counts_within_the_window_and_is_dropped_after_it(make_graph, monkeypatch):
+    """An answer after the give-up is still taken (a late refusal is still reported), for
+    LATE_ANSWER_WINDOW_S (shortened here); one later than that reaches nobody: its call was dropped
+    from the client."""
+    from vt_policy_bridge.backends.xarm_ros2 import ANSWER_TIMEOUT_S
+
+    g, driver = running_with_short_late_window(make_graph, monkeypatch)
+    backend = g.node.backend
+    first = driver.requests['set_servo_cartesian_aa'] + 1
+    late = {first: ANSWER_TIMEOUT_S + 1.0, first + 200: ANSWER_TIMEOUT_S + SHORT_LATE_WINDOW_S + 1.0}
+    driver.delay['set_servo_cartesian_aa'] = lambda n: late.get(n, 0.0)
+    driver.refuse['set_servo_cartesian_aa'] = lambda n: n in late
+    g.ex.spin_for(ANSWER_TIMEOUT_S + 1.5)
+    assert backend.last_error == '/xarm/set_servo_cartesian_aa: ret 1'  # the first: late, still reported
+    answered = backend.answered
+    g.ex.spin_for(2.0 + ANSWER_TIMEOUT_S + SHORT_LATE_WINDOW_S + 1.5)
+    assert backend.forgotten == 1  # the second one: given up on, then dropped before its answer came
+    assert backend.last_error.endswith(f'no answer within {ANSWER_TIMEOUT_S:g} s')  # its refusal never arrived
+    assert backend.answered > answered
+
+
 def test_xarm_ros2_a_gripper_answered_after_the_arm_stopped_is_waited_for(make_graph):
     """xarm_ros2 answers set_gripper_position only after the SDK has waited for the arm to stop (about
     0.5 s even at rest): that is no failure, and the grasp state follows once ret 0 arrives."""

@@ -40,10 +40,12 @@ async def call_trigger(ctx: NodeContext, client: Client, timeout_s: float, what:
             return f'{what} {name} is not available'
         await sleep(ctx, 0.1)
     answer = Future()
-    client.call_async(new_message('std_srvs/srv/Trigger_Request')).add_done_callback(answer.set_result)
+    call = client.call_async(new_message('std_srvs/srv/Trigger_Request'))
+    call.add_done_callback(answer.set_result)
     sleep(ctx, max(0.001, (deadline - ctx.now_ns()) / 1e9)).add_done_callback(lambda _: answer.set_result(None))
     done = await answer
     if done is None:
+        client.remove_pending_request(call)  # rclpy would keep the unanswered call for good
         return f'{what} {name} did not answer within {timeout_s:g} s'
     if done.exception() is not None:
         return f'{what} {name} failed: {done.exception()}'

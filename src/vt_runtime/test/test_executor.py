@@ -123,6 +123,35 @@ def test_async_service_answers_only_when_its_future_completes():
     assert answer.result().success and answer.result().message == 'baseline ready'
 
 
+def test_a_removed_call_gets_no_answer_and_leaves_the_client_as_in_rclpy():
+    """In process as under rclpy: remove_pending_request drops a call's answer (its done callbacks
+    never run) and its bookkeeping; the client's other calls are answered as before."""
+    ex = Executor()
+    answers: list[Future] = []
+
+    async def move(request, response):
+        done = Future()
+        answers.append(done)
+        await done
+        response.success = True
+        return response
+
+    ex.create_context('driver').create_service('std_srvs/srv/Trigger', '/move', move)
+    client = ex.create_context('bridge').create_client('std_srvs/srv/Trigger', '/move')
+    given_up = client.call_async(new_message('std_srvs/srv/Trigger_Request'))
+    kept = client.call_async(new_message('std_srvs/srv/Trigger_Request'))
+    seen: list[Future] = []
+    given_up.add_done_callback(seen.append)
+    ex.spin_until(lambda: len(answers) == 2, 1.0)
+    client.remove_pending_request(given_up)
+    assert client.pending == {kept}
+    for answer in answers:
+        answer.set_result(None)
+    assert ex.spin_until(kept.done, 1.0) and kept.result().success
+    ex.spin_for(0.1)
+    assert not given_up.done() and not seen and not client.pending
+
+
 def test_missing_service_fails_the_future():
     ex = Executor()
     client = ex.create_context('c').create_client('std_srvs/srv/Trigger', '/nobody')

@@ -71,6 +71,7 @@ JAZZY = {
     'rclpy.publisher.Publisher.get_subscription_count': ['self'],
     'rclpy.client.Client.call_async': ['self', 'request'],
     'rclpy.client.Client.service_is_ready': ['self'],
+    'rclpy.client.Client.remove_pending_request': ['self', 'future'],
     'rclpy.timer.Timer.cancel': ['self'],
     'rclpy.guard_condition.GuardCondition.trigger': ['self'],
     'rclpy.clock.Clock.now': ['self'],

@@ -260,6 +260,32 @@ def test_sync_and_async_services_and_a_client(ros: SimpleNamespace) -> None:
     assert second.result().message == 'done waiting' and second.result().success
 
 
+def test_a_call_given_up_on_is_removed_from_the_rclpy_client_and_its_answer_dropped(ros: SimpleNamespace) -> None:
+    """rclpy keeps a pending call until its answer: the adapter passes remove_pending_request on, so
+    a caller that gives up stops the client's table from growing; the late answer reaches no one."""
+    server = ros.rclpy.node.Node('driver')
+    ctx = ros.adapter.RclpyContext(server)
+    calls = []
+
+    def trigger(request: Any, response: Any) -> Any:
+        calls.append(request)
+        response.success = True
+        return response
+
+    ctx.create_service('std_srvs/srv/Trigger', 'move', trigger)
+    client = ctx.create_client('std_srvs/srv/Trigger', 'move')
+    given_up = client.call_async(new_message('std_srvs/srv/Trigger_Request'))
+    kept = client.call_async(new_message('std_srvs/srv/Trigger_Request'))
+    rclpy_client = client._client
+    assert len(rclpy_client._pending_requests) == 2
+    client.remove_pending_request(given_up)
+    assert list(rclpy_client._pending_requests.values()) == [kept]
+    _spin(ros, server, until=kept.done)
+    assert kept.result().success and len(calls) == 2  # the server answered both
+    _spin(ros, server, rounds=5)
+    assert not given_up.done() and not rclpy_client._pending_requests
+
+
 def test_a_failing_callback_is_logged_and_counted_not_fatal(ros: SimpleNamespace) -> None:
     from std_msgs.msg import String
 

@@ -206,6 +206,15 @@ class Client(Protocol):
     def service_is_ready(self) -> bool:
         """True when a server for this service exists now."""
 
+    def remove_pending_request(self, future: Future) -> None:
+        """Stop waiting for ``future``'s answer (rclpy's own call): an answer that still comes is
+        dropped and its done callbacks never run.
+
+        A caller that gives up on an unanswered call must say so: rclpy keeps every pending future
+        until its answer arrives, so a server that takes requests and never answers would otherwise
+        grow the client's table by every call given up on.
+        """
+
 
 #: A service callback gets (request, response) and returns the response, directly or from an
 #: ``async def`` (so it can ``await`` a :class:`Future` before answering).

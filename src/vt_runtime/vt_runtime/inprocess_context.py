@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import collections
 import itertools
+import threading
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -146,29 +147,52 @@ class _Service:
 
 
 class _Client:
+    """rclpy's client semantics in process: each call's future is pending until its answer, and an
+    answer to a call removed with :meth:`remove_pending_request` is dropped."""
+
     def __init__(self, ctx: InProcessContext, srv_type: str, srv_name: str) -> None:
         self.ctx, self.srv_type, self.srv_name = ctx, srv_type, srv_name
+        self._lock = threading.Lock()
+        #: the futures still waiting for their answer (rclpy's ``Client._pending_requests``)
+        self.pending: set[Future] = set()
 
     def service_is_ready(self) -> bool:
         return self.srv_name in self.ctx.executor.bus_services
 
     def call_async(self, request: Any) -> Future:
-        future = Future()
+        future, answer = Future(), Future()
         executor = self.ctx.executor
+        with self._lock:
+            self.pending.add(future)
+        answer.add_done_callback(lambda done: self._deliver(future, done))
 
         def dispatch() -> None:
             service = executor.bus_services.get(self.srv_name)
             if service is None:
-                future.set_exception(ConfigError(self.srv_name, 'service', 'no server for this service'))
+                answer.set_exception(ConfigError(self.srv_name, 'service', 'no server for this service'))
                 return
             if service.srv_type != self.srv_type:
-                future.set_exception(ConfigError(self.srv_name, 'service type',
+                answer.set_exception(ConfigError(self.srv_name, 'service type',
                                                  f'client uses {self.srv_type}, server {service.srv_type}'))
                 return
-            service.handle(request, future)
+            service.handle(request, answer)
 
         executor.call_soon_threadsafe(dispatch)
         return future
+
+    def remove_pending_request(self, future: Future) -> None:
+        with self._lock:
+            self.pending.discard(future)
+
+    def _deliver(self, future: Future, answer: Future) -> None:
+        with self._lock:
+            if future not in self.pending:
+                return  # removed: nobody waits for it any more
+            self.pending.discard(future)
+        if answer.exception() is not None:
+            future.set_exception(answer.exception())  # type: ignore[arg-type]
+        else:
+            future.set_result(answer.result())
 
 
 class InProcessContext:

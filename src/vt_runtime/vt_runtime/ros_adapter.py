@@ -134,6 +134,9 @@ class _Client:
     def service_is_ready(self) -> bool:
         return self._client.service_is_ready()
 
+    def remove_pending_request(self, future: Any) -> None:
+        self._client.remove_pending_request(future)
+
 
 class RclpyContext:
     """:class:`~vt_runtime.context.NodeContext` for one ``rclpy.node.Node``.

@@ -7,7 +7,8 @@ pose in millimetres and radians; the gripper to ``<ns>/set_gripper_position``
 setpoint, so, as with the SDK backend, targets are interpolated and the service is called at
 ``servo_rate_hz`` from a timer on the node's context; a call still pending when the next one is
 due is not stacked (counted as ``skipped``). A call unanswered in its time (:data:`ANSWER_TIMEOUT_S` for a
-setpoint, longer for the gripper and the setup calls) is given up on and counted as a failure; after
+setpoint, longer for the gripper and the setup calls) is given up on and counted as a failure (a late
+answer is still taken for :data:`LATE_ANSWER_WINDOW_S`, then the call is dropped from its client); after
 any stall the stream catches up from the last setpoint it sent, at the targets' own speed and never
 faster than the safety step limits allow (``stream_limit``). ``connect()`` puts the arm in mode 1 / state 0 via
 ``set_mode``/``set_state`` (and ``motion_enable``), and fails (:class:`BackendError` naming them, so
@@ -32,6 +33,7 @@ Settings: ``namespace`` (``/xarm``), ``rotation`` (``axis_angle`` | ``rpy``), ``
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 from typing import Any
@@ -63,6 +65,11 @@ ANSWER_TIMEOUT_S = 0.5
 #: and within the request's own 10 s timeout; set_mode/set_state/motion_enable talk to the controller
 GRIPPER_ANSWER_TIMEOUT_S = 12.0
 SETUP_ANSWER_TIMEOUT_S = 2.0
+#: a call given up on is still listened to this long (a late ``ret 0`` of the gripper still becomes
+#: the grasp state), then dropped from the client (``remove_pending_request``): rclpy keeps a pending
+#: future until its answer, so a driver that takes calls and never answers would otherwise grow the
+#: client's table by two calls a second for as long as the bridge runs, seconds
+LATE_ANSWER_WINDOW_S = 10.0
 #: the stream counts as stalled when no setpoint went out for this many servo periods
 STALL_PERIODS = 2.5
 
@@ -83,6 +90,16 @@ def register_xarm_services() -> None:
     """Make the xarm_msgs services known to the typestore (in-process runs and recordings)."""
     for srvtype, (request, response) in XARM_SERVICES.items():
         register_service(srvtype, request, response)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Call:
+    """A service call waiting for its answer."""
+
+    due_s: float  # when it is given up on (the backend's clock)
+    timeout_s: float
+    client: Any
+    future: Any
 
 
 class XArmRos2Backend(RobotBackend):
@@ -121,7 +138,9 @@ class XArmRos2Backend(RobotBackend):
         self._stopped = False
         self.calls = 0
         self.answered = 0  # calls whose answer (or failure) has arrived
-        self._unanswered: dict[int, tuple[float, str, float]] = {}  # call number -> (give up at, service, timeout), s
+        self._unanswered: dict[int, _Call] = {}  # call number -> the call, until answered or given up on
+        self._abandoned: dict[int, _Call] = {}  # given up on, still listened to for LATE_ANSWER_WINDOW_S
+        self.forgotten = 0  # calls given up on and then dropped from their client, never answered
         self._last_sent: tuple[Pose, float] | None = None  # the last setpoint streamed, and when (s)
         self.skipped = 0
         self.failures = 0
@@ -144,11 +163,12 @@ class XArmRos2Backend(RobotBackend):
         future = client.call_async(new_message(f'{srvtype}_Request', **fields))
         self.calls += 1
         number = self.calls
-        self._unanswered[number] = (self._now_s() + timeout_s, client.srv_name, timeout_s)
+        self._unanswered[number] = _Call(self._now_s() + timeout_s, timeout_s, client, future)
 
         def check(done: Any) -> None:
             self.answered += 1
             late = self._unanswered.pop(number, None) is None  # given up on: already counted as a failure
+            self._abandoned.pop(number, None)
             error = done.exception()
             ret = getattr(done.result(), 'ret', 0) if error is None else None
             if error is not None or ret != 0:
@@ -227,17 +247,24 @@ class XArmRos2Backend(RobotBackend):
         return [*(float(v) for v in pose.position * 1000.0), *(float(v) for v in matrix_to_rpy(pose.rotation))]
 
     def _expire(self) -> None:
-        """Give up on calls unanswered in their time: each is a failure (counted, named)."""
-        if not self._unanswered:
+        """Give up on calls unanswered in their time: each is a failure (counted, named). Calls given
+        up on :data:`LATE_ANSWER_WINDOW_S` ago are dropped from their client."""
+        if not self._unanswered and not self._abandoned:
             return
         now = self._now_s()
-        for number, (due, name, timeout_s) in list(self._unanswered.items()):
-            if now >= due:
+        for number, call in list(self._unanswered.items()):
+            if now >= call.due_s:
                 del self._unanswered[number]
+                self._abandoned[number] = call
                 self.failures += 1
-                self.gripper_failures += int(name == self._gripper_client.srv_name)
-                self.last_error = f'{name}: no answer within {timeout_s:g} s'
+                self.gripper_failures += int(call.client is self._gripper_client)
+                self.last_error = f'{call.client.srv_name}: no answer within {call.timeout_s:g} s'
                 _LOG.warning('%s', self.last_error)
+        for number, call in list(self._abandoned.items()):
+            if now >= call.due_s + LATE_ANSWER_WINDOW_S:
+                del self._abandoned[number]
+                call.client.remove_pending_request(call.future)
+                self.forgotten += 1
 
     def _stream_once(self) -> None:
         self._expire()

@@ -1,7 +1,10 @@
-"""rclpy/rclpy/client.py: Client.call_async(request) -> Future, service_is_ready(), srv_name.
+"""rclpy/rclpy/client.py: Client.call_async(request) -> Future, service_is_ready(), srv_name,
+remove_pending_request(future).
 
 The response reaches the caller's future when the executor takes it from the client (as rclpy's
-``_take_client`` does), so only while the client's callback group can execute.
+``_take_client`` does), so only while the client's callback group can execute. As in rclpy, the
+client keeps each call's future in ``_pending_requests`` until then; a response to a request
+removed from it is dropped (rclpy's executor catches the ``KeyError`` of ``get_pending_request``).
 """
 
 from __future__ import annotations
@@ -21,6 +24,9 @@ class Client:
         #: (caller's future, the service's answer) waiting to be taken by the executor
         self._responses: collections.deque = collections.deque()
         self._wake: Any = None
+        #: sequence number -> the caller's future, until its response is taken (rclpy's own table)
+        self._pending_requests: dict[int, Future] = {}
+        self._sequence = 0
 
     @property
     def srv_name(self) -> str:
@@ -33,12 +39,21 @@ class Client:
         if not isinstance(request, self.srv_type.Request):
             raise TypeError(f'Request must be instance of {self.srv_type.Request}, got {type(request)}')
         future = Future()
+        self._sequence += 1
+        self._pending_requests[self._sequence] = future
+        future.add_done_callback(self.remove_pending_request)
         answer = Future()
         answer.add_done_callback(lambda done: self._respond(future, done))
         service = self._graph.services.get(self._srv_name)
         if service is not None:
             service._requests.append((request, answer))
         return future
+
+    def remove_pending_request(self, future: Future) -> None:
+        for sequence, pending in self._pending_requests.items():
+            if pending is future:
+                del self._pending_requests[sequence]
+                break
 
     def _respond(self, future: Future, answer: Future) -> None:
         self._responses.append((future, answer))

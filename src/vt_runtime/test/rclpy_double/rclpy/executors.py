@@ -124,6 +124,8 @@ class Executor:
     @staticmethod
     def _take_response(client: Any) -> None:
         future, answer = client._responses.popleft()
+        if all(pending is not future for pending in client._pending_requests.values()):
+            return  # removed by the caller: rclpy drops the response
         if answer.exception() is not None:
             future.set_exception(answer.exception())
         else:
