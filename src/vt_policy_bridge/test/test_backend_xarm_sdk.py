@@ -100,7 +100,10 @@ class Clock:
         return self.t
 
 
-def make(mode: int = 1, thread: bool = False, rate: float = 200.0, kinematics=None):
+UNBOUNDED = {'stream_limit': None}  # for the tests of the ramp itself, stepped slower than its rate
+
+
+def make(mode: int = 1, thread: bool = False, rate: float = 200.0, kinematics=None, **options):
     apis: list[RecordingXArmAPI] = []
     clock = Clock()
 
@@ -113,7 +116,7 @@ def make(mode: int = 1, thread: bool = False, rate: float = 200.0, kinematics=No
     if not thread:
         settings['clock'] = clock
     backend = XArmSdkBackend(BackendOptions(clock_ns=lambda: 7, arm_joints=DEFAULT_ARM_JOINTS, period_s=0.1,
-                                            settings=settings, kinematics=kinematics))
+                                            settings=settings, kinematics=kinematics, **options))
     return backend, apis, clock
 
 
@@ -135,7 +138,7 @@ def test_connect_sequence_in_servo_mode():
 
 
 def test_targets_are_interpolated_over_one_period_and_streamed():
-    backend, apis, clock = make()
+    backend, apis, clock = make(**UNBOUNDED)
     backend.connect()
     api = apis[0]
     start = len(api.calls)
@@ -159,7 +162,7 @@ def test_targets_are_interpolated_over_one_period_and_streamed():
 
 
 def test_a_new_target_ramps_from_the_current_setpoint_not_the_old_target():
-    backend, apis, clock = make()
+    backend, apis, clock = make(**UNBOUNDED)
     backend.connect()
     backend.send_pose_target(Pose(np.array([0.42, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
     clock.t += 0.05  # halfway to 420 mm
@@ -169,7 +172,7 @@ def test_a_new_target_ramps_from_the_current_setpoint_not_the_old_target():
 
 
 def test_rotation_is_interpolated_geodesically():
-    backend, apis, clock = make()
+    backend, apis, clock = make(**UNBOUNDED)
     backend.connect()
     target = Pose(np.array([0.4, 0.0, 0.3]), rotvec_to_matrix([0, 0, 0.2]) @ rotvec_to_matrix([math.pi, 0, 0]))
     backend.send_pose_target(target)
@@ -181,7 +184,7 @@ def test_rotation_is_interpolated_geodesically():
 
 
 def test_hold_freezes_the_setpoint():
-    backend, apis, clock = make()
+    backend, apis, clock = make(**UNBOUNDED)
     backend.connect()
     backend.send_pose_target(Pose(np.array([0.42, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
     clock.t += 0.05
@@ -196,11 +199,12 @@ def test_hold_freezes_the_setpoint():
 def test_a_blocked_send_neither_lunges_nor_moves_on_after_a_hold():
     """A setpoint send that blocked 0.3 s (a slow link) left the ramp ahead of the arm; sent as is, the
     arm jumped ~90 mm in one servo step. Setpoints stay within the safety limits' speed of the last
-    one sent, and a hold stands where the arm was last sent, not where the ramp had got to."""
+    one sent, and a hold stands where the arm was last sent, not where the ramp had got to. A backend
+    built without naming a bound (a script, not the bridge) gets the safety layer's default one."""
     from vt_policy_bridge.backends.streaming import StreamLimit
 
     backend, apis, clock = make()
-    backend.streamer.limit = StreamLimit.from_steps(0.03, 0.15, 0.1)  # the bridge's defaults: 0.375 m/s
+    assert backend.streamer.limit == StreamLimit.from_steps(0.03, 0.15, 0.1)  # the safety defaults: 0.375 m/s
     backend.connect()
     dt = backend.streamer.period_s
 

@@ -72,6 +72,10 @@ class BackendHealth:
     gripper_failures: int = 0
 
 
+#: :attr:`BackendOptions.stream_limit` when none is given: the safety layer's default step limits
+_SAFETY_DEFAULTS: Any = object()
+
+
 @dataclasses.dataclass(frozen=True)
 class BackendOptions:
     """What every backend may need; each reads the fields it uses.
@@ -83,7 +87,9 @@ class BackendOptions:
     :param kinematics: an :class:`~vt_policy_bridge.kinematics.EeKinematics` (dry-run needs it).
     :param ctx: the node's context (the xarm_ros2 backend creates service clients on it).
     :param initial_joints: starting joint positions of simulated backends, radians.
-    :param stream_limit: the speed bound of streamed setpoints.
+    :param stream_limit: the speed bound of streamed setpoints; by default the safety layer's default
+        step limits over ``period_s`` (a backend built without the bridge, in a script, is bounded
+        too); ``None``: unbounded.
     """
 
     clock_ns: Any
@@ -95,7 +101,16 @@ class BackendOptions:
     initial_joints: Mapping[str, float] | None = None
     #: how fast a streamed servo setpoint may move (:class:`~vt_policy_bridge.backends.streaming.StreamLimit`):
     #: the safety layer's step limits over the control period; ``None``: unbounded
-    stream_limit: Any = None
+    stream_limit: Any = dataclasses.field(default=_SAFETY_DEFAULTS)
+
+    def __post_init__(self) -> None:
+        if self.stream_limit is _SAFETY_DEFAULTS:
+            from vt_policy_bridge.backends.streaming import StreamLimit
+            from vt_policy_bridge.safety import SafetyLimits  # imports this module: not at the top
+
+            defaults = SafetyLimits()
+            object.__setattr__(self, 'stream_limit', StreamLimit.from_steps(
+                defaults.max_step_translation_m, defaults.max_step_rotation_rad, self.period_s))
 
 
 class RobotBackend(abc.ABC):
