@@ -12,7 +12,11 @@ recorder writes them). Four ways to process it, each writing a new bag with the 
   the same messages (not a target; it shows how much of a replay the bag I/O is);
 * ours: ``vt_overlay.replay`` with multi_arrows (all input topics copied, the overlay topic added);
 * naive: decode every message, draw each frame on a full-frame layer, ``cv2.addWeighted`` it over
-  the frame, build and serialize a new Image message, copy the rest.
+  the frame, build and serialize a new Image message, copy the rest (the target's baseline: it
+  shares our reader and writer, so only the replay itself differs);
+* with ``--off-the-shelf``, also naive_mcap: the same replay on mcap's own ROS 2 libraries
+  (mcap-ros2-support's ``read_ros2_messages`` and ``Writer``), as a lab would first write it. It
+  runs after the four in each round (not order-balanced) and is printed for information only.
 
 The marginal cost per frame is (time for 2N frames - time for N frames) / N, so start-up
 (imports, URDF, first chunk) cancels out. Times are this process's CPU time, in ``--repeats``
@@ -25,7 +29,7 @@ page faults add 10-30 % and most of the spread, differently for each approach. T
 (issue 4): ours <= 1.5 x copy and <= 0.7 x naive. The last line says how often other tasks
 took the core during the rounds (:mod:`contention`): the ratios read worse on a busy machine.
 
-    .venv/bin/python benchmarks/bench_overlay_replay.py [--frames 150]
+    .venv/bin/python benchmarks/bench_overlay_replay.py [--frames 150] [--repeats 8] [--off-the-shelf]
 """
 
 from __future__ import annotations
@@ -46,6 +50,8 @@ from contention import Contention
 from vt_msgs_py.bag import BagWriter, open_bag
 from vt_msgs_py.convert import (
     CameraIntrinsics,
+    TaxelFrame,
+    camera_info_to_intrinsics,
     dict_to_joint_state,
     image_to_numpy,
     intrinsics_to_camera_info,
@@ -119,6 +125,20 @@ def ours(src: Path, dst: Path) -> None:
     replay_job(ReplayJob(src, {'multi_arrows': dst}, RIG, compression=COMPRESSION))
 
 
+def _draw_naive(engine: OverlayEngine, frame: np.ndarray, stamp: int) -> None:
+    """multi_arrows on a full-frame layer, then ``cv2.addWeighted`` over the whole frame (in place)."""
+    view, _ = engine.frame_view('external', 640, 480, stamp)
+    if view is None:
+        return
+    canvas = Canvas(frame, 'rgb8')
+    for layer in RENDERERS['multi_arrows'](canvas, view, engine._render_settings):
+        full = frame.copy()
+        for _, ops in layer.groups:
+            for op in ops:
+                draw_op(full, op)
+        cv2.addWeighted(full, layer.alpha, frame, 1.0 - layer.alpha, 0.0, dst=frame)
+
+
 def naive(src: Path, dst: Path) -> None:
     """Decode everything, full-frame layer + addWeighted, serialize a new Image: the obvious replay."""
     rig = load_rig(RIG)
@@ -135,16 +155,47 @@ def naive(src: Path, dst: Path) -> None:
             elif msg.topic == IMAGE:
                 frame = np.array(image_to_numpy(decoded))
                 stamp = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
-                view, status = engine.frame_view('external', 640, 480, stamp)
-                if view is not None:
-                    canvas = Canvas(frame, 'rgb8')
-                    for layer in RENDERERS['multi_arrows'](canvas, view, engine._render_settings):
-                        full = frame.copy()
-                        for _, ops in layer.groups:
-                            for op in ops:
-                                draw_op(full, op)
-                        cv2.addWeighted(full, layer.alpha, frame, 1.0 - layer.alpha, 0.0, dst=frame)
+                _draw_naive(engine, frame, stamp)
                 bag.write(overlay, numpy_to_image(frame, 'rgb8', stamp, decoded.header.frame_id), msg.log_time_ns)
+
+
+def naive_mcap(src: Path, dst: Path) -> None:
+    """:func:`naive` on mcap's own ROS 2 reader and writer: every message decoded and encoded again by them."""
+    from mcap_ros2.reader import read_ros2_messages
+    from mcap_ros2.writer import Writer
+
+    rig = load_rig(RIG)
+    engine = OverlayEngine(rig, RobotModel.from_file(rig.robot.urdf))
+    overlay = rig.cameras[0].overlay_topic
+    dst.mkdir()
+    with open(dst / f'{dst.name}_0.mcap', 'wb') as out:
+        writer = Writer(out)
+        schemas = {}
+        for m in read_ros2_messages(next(src.glob('*.mcap'))):
+            msg, topic = m.ros_msg, m.channel.topic
+            schema = schemas.get(m.schema.name)
+            if schema is None:
+                schema = schemas[m.schema.name] = writer.register_msgdef(m.schema.name, m.schema.data.decode())
+            writer.write_message(topic, schema, msg, m.log_time_ns, m.publish_time_ns)
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if topic == '/joint_states':
+                engine.joints.update(list(msg.name), list(msg.position), stamp)
+            elif topic == '/vt/taxels':
+                forces = [(t.wrench.force.x, t.wrench.force.y, t.wrench.force.z) for t in msg.taxels]
+                readings = np.array(forces).reshape(len(msg.pads), msg.taxels_per_pad, 3)
+                frame_ids = [t.header.frame_id for t in msg.taxels[:: msg.taxels_per_pad]]
+                engine.add_taxels(TaxelFrame(stamp, list(msg.pads), readings, msg.normalized, frame_ids))
+            elif topic == INFO:
+                engine.set_intrinsics('external', camera_info_to_intrinsics(msg))
+            elif topic == IMAGE:
+                frame = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.width, 3).copy()
+                _draw_naive(engine, frame, stamp)
+                image = {'header': {'stamp': {'sec': msg.header.stamp.sec, 'nanosec': msg.header.stamp.nanosec},
+                                    'frame_id': msg.header.frame_id},
+                         'height': msg.height, 'width': msg.width, 'encoding': msg.encoding, 'is_bigendian': 0,
+                         'step': msg.step, 'data': frame.tobytes()}
+                writer.write_message(overlay, schema, image, m.log_time_ns, m.publish_time_ns)
+        writer.finish()
 
 
 def timed(fn, src: Path, dst: Path) -> float:
@@ -162,6 +213,9 @@ def main() -> None:
     parser.add_argument('--repeats', type=int, default=8,
                         help='rounds; each round runs all four on both recordings (the medians over them are printed);'
                              ' a multiple of 4 balances the order of the approaches')
+    parser.add_argument('--off-the-shelf', action='store_true',
+                        help='also time naive_mcap, the naive replay on mcap-ros2-support\'s reader and writer'
+                             ' (for information: the target is against naive)')
     parser.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'),
                         help='chunk compression of the recording and of all four outputs (default zstd, as recorded)')
     args = parser.parse_args()
@@ -183,11 +237,13 @@ def main() -> None:
         ours(short, work / 'warm')  # imports, caches
         shutil.rmtree(work / 'warm')
         marginal: dict[str, list[float]] = {'copy': [], 'floor': [], 'ours': [], 'naive': []}
+        if args.off_the_shelf:
+            marginal['naive_mcap'] = []
         with Contention() as contention:
             approaches = (copy, floor, ours, naive)
             for r in range(args.repeats):  # interleaved, so that load from other processes hits all four alike
-                for k in ORDERS[r % len(ORDERS)]:
-                    fn = approaches[k]
+                extra = (naive_mcap,) if args.off_the_shelf else ()
+                for fn in [approaches[k] for k in ORDERS[r % len(ORDERS)]] + list(extra):
                     # one untimed run first: an approach timed right after another inherits that one's heap
                     # (right after naive's decoded messages, a replay ran up to 1 ms a frame slower)
                     timed(fn, short, work / f'{fn.__name__}_warm_{r}')
@@ -203,12 +259,15 @@ def main() -> None:
                   f' {work}):\n')
         for name, ms in med.items():
             spread = ', '.join(f'{v:.2f}' for v in marginal[name])
-            out.write(f'  {name:6s} median {ms:7.3f} ms/frame  (rounds: {spread})\n')
+            out.write(f'  {name:10s} median {ms:7.3f} ms/frame  (rounds: {spread})\n')
         out.write(f'  ours / copy  = {ratio_copy:.3f} (median of rounds; target <= 1.5)\n')
         out.write(f'  ours / naive = {ratio_naive:.3f} (median of rounds; target <= 0.7)\n')
         out.write(f'  beyond the copy: ours {med["ours"] - med["copy"]:.3f} ms, naive {med["naive"] - med["copy"]:.3f} ms per frame\n')
         out.write(f'  beyond the floor: ours {med["ours"] - med["floor"]:.3f} ms, naive {med["naive"] - med["floor"]:.3f} ms per frame'
                   f' (floor / naive = {med["floor"] / med["naive"]:.2f})\n')
+        if args.off_the_shelf:
+            ratio_shelf = float(np.median(np.divide(marginal['ours'], marginal['naive_mcap'])))
+            out.write(f'  ours / naive_mcap = {ratio_shelf:.3f} (median of rounds; for information)\n')
         out.write(f'  {contention.line()}\n')
     finally:
         shutil.rmtree(work, ignore_errors=True)
