@@ -344,6 +344,32 @@ def test_xarm_ros2_a_late_answer_counts_within_the_window_and_is_dropped_after_i
     assert backend.answered > answered
 
 
+def test_xarm_ros2_a_driver_gone_mid_episode_aborts_it_and_is_logged_once_not_at_100_hz(make_graph, caplog):
+    """The driver's services vanish (it crashed): every servo tick's call still fails and counts (the
+    episode aborts), but the backend warned at each one, 100 lines a second for as long as the bridge
+    ran. It warns when a service goes away, and says when it is back (the stream reaches it again)."""
+    g = make_graph(**ROS2)
+    driver = XArmDriver(g, 100.0, ALL_SERVICES)
+    g.ex.spin_for(0.6)
+    assert g.start(task='long').success
+    episode = g.node.episode
+    g.ex.spin_for(0.3)
+    services = {name: g.ex.bus_services.pop(name) for name in list(g.ex.bus_services) if name.startswith('/xarm/')}
+    failures = g.node.backend.failures
+    with caplog.at_level(logging.INFO, logger='vt.policy.xarm_ros2'):
+        g.ex.spin_for(2.0)
+        assert episode.state.value == 'aborted' and '3 robot commands in a row failed' in episode.reason
+        assert g.node.backend.failures - failures >= 150  # every 10 ms servo call failed, counted
+        gone = [r for r in caplog.records if r.name == 'vt.policy.xarm_ros2' and 'is not available' in r.getMessage()]
+        assert [r.getMessage().split(' ')[0] for r in gone] == ['/xarm/set_servo_cartesian_aa']
+        sent = driver.requests['set_servo_cartesian_aa']
+        g.ex.bus_services.update(services)
+        g.ex.spin_for(0.2)
+    assert driver.requests['set_servo_cartesian_aa'] > sent  # the held pose is streamed to it again
+    back = [r.getMessage() for r in caplog.records if 'is available again' in r.getMessage()]
+    assert len(back) == 1 and back[0].startswith('/xarm/set_servo_cartesian_aa is available again (')
+
+
 def test_xarm_ros2_a_gripper_answered_after_the_arm_stopped_is_waited_for(make_graph):
     """xarm_ros2 answers set_gripper_position only after the SDK has waited for the arm to stop (about
     0.5 s even at rest): that is no failure, and the grasp state follows once ret 0 arrives."""

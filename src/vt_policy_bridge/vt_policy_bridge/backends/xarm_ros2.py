@@ -141,6 +141,7 @@ class XArmRos2Backend(RobotBackend):
         self._unanswered: dict[int, _Call] = {}  # call number -> the call, until answered or given up on
         self._abandoned: dict[int, _Call] = {}  # given up on, still listened to for LATE_ANSWER_WINDOW_S
         self.forgotten = 0  # calls given up on and then dropped from their client, never answered
+        self._unavailable: dict[str, int] = {}  # service -> calls failed since it was last available
         self._last_sent: tuple[Pose, float] | None = None  # the last setpoint streamed, and when (s)
         self.skipped = 0
         self.failures = 0
@@ -155,11 +156,18 @@ class XArmRos2Backend(RobotBackend):
               timeout_s: float = SETUP_ANSWER_TIMEOUT_S, **fields: Any) -> Any:
         """Send a service request (counted); ``on_done(future, accepted)`` once its answer arrives, also
         after it was given up on (``timeout_s`` without an answer: counted as a failure then)."""
+        name = client.srv_name
         if not client.service_is_ready():
             self.failures += 1
-            self.last_error = f'{client.srv_name} is not available (enabled in xarm_user_params.yaml?)'
-            _LOG.warning('%s', self.last_error)
+            self.last_error = f'{name} is not available (the driver not running, or not enabled in xarm_user_params.yaml?)'
+            refused = self._unavailable.get(name, 0)
+            if not refused:  # logged when it goes away, not at every servo tick while it stays away
+                _LOG.warning('%s; failing every call to it until it is back', self.last_error)
+            self._unavailable[name] = refused + 1
             return None
+        refused = self._unavailable.pop(name, 0)
+        if refused:
+            _LOG.info('%s is available again (%d call(s) failed while it was not)', name, refused)
         future = client.call_async(new_message(f'{srvtype}_Request', **fields))
         self.calls += 1
         number = self.calls
