@@ -4,6 +4,7 @@ the gripper, error codes, the e-stop."""
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 
@@ -359,6 +360,30 @@ def test_failing_setpoints_are_counted_not_raised():
     apis[0].fail['set_servo_cartesian_aa'] = 1
     assert backend.streamer.step() is None
     assert backend.streamer.stats.send_errors == 1 and 'code 1' in backend.streamer.stats.last_error
+
+
+def test_an_arm_refusing_every_setpoint_is_logged_once_a_second_not_at_the_stream_rate(caplog):
+    """An arm in an error state refuses every setpoint: each one is counted, but the streamer warned
+    at each, 200 lines a second. It warns at the first of a streak and then once a second, and says
+    when setpoints go through again."""
+    from vt_policy_bridge.backends.failure_log import FAILURE_LOG_PERIOD_S
+
+    backend, apis, clock = make()
+    backend.connect()
+    backend.send_pose_target(Pose(np.array([0.41, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
+    apis[0].fail['set_servo_cartesian_aa'] = 1
+    period = backend.streamer.period_s
+    with caplog.at_level(logging.INFO, logger='vt.policy.streaming'):
+        for _ in range(int(2.5 * FAILURE_LOG_PERIOD_S / period)):  # 2.5 s of the 200 Hz stream
+            backend.streamer.step()
+            clock.t += period
+        apis[0].fail.clear()
+        assert backend.streamer.step() is not None
+    assert backend.streamer.stats.send_errors == int(2.5 * FAILURE_LOG_PERIOD_S / period)  # every one counted
+    warned = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert len(warned) == 3 and warned[0].startswith('servo setpoint failed (1 in a row')
+    assert [r.getMessage() for r in caplog.records if r.levelno == logging.INFO] == [
+        'servo setpoint goes through again, after 500 failed in a row']
 
 
 def test_estop_then_clear_stop():

@@ -184,3 +184,19 @@ def test_xarm_ros2_connect_fails_naming_the_missing_setup_services_and_sends_non
         ex.spin_for(0.05)
         assert backend.connected
         assert [n for n, _ in late.requests] == ['motion_enable', 'set_mode'] and len(driver.named('set_state')) == 1
+
+
+def test_the_default_stream_bound_follows_the_period_also_through_replace():
+    """Without a ``stream_limit`` the bound is the safety defaults over ``period_s``, worked out per
+    options: a ``dataclasses.replace`` with another period used to keep the first one's bound."""
+    import dataclasses
+
+    from vt_policy_bridge.backends.streaming import StreamLimit
+
+    options = BackendOptions(clock_ns=lambda: 0, arm_joints=DEFAULT_ARM_JOINTS, period_s=0.1)
+    assert options.stream_bound == StreamLimit.from_steps(0.03, 0.15, 0.1)
+    faster = dataclasses.replace(options, period_s=0.02)
+    assert faster.stream_bound == StreamLimit.from_steps(0.03, 0.15, 0.02)
+    assert dataclasses.replace(options, stream_limit=None).stream_bound is None
+    with pytest.raises(ValueError, match='period_s must be positive'):
+        BackendOptions(clock_ns=lambda: 0, arm_joints=DEFAULT_ARM_JOINTS, period_s=0.0)

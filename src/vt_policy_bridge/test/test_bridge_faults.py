@@ -292,16 +292,22 @@ def test_xarm_ros2_a_lost_answer_is_counted_and_the_servo_stream_resumes(make_gr
 SHORT_LATE_WINDOW_S = 2.0  # LATE_ANSWER_WINDOW_S (10 s) shortened, to keep the tests short
 
 
-def running_with_short_late_window(make_graph, monkeypatch) -> tuple[Graph, XArmDriver]:
-    """An xarm_ros2 episode running against the driver double, late answers taken for SHORT_LATE_WINDOW_S."""
-    from vt_policy_bridge.backends import xarm_ros2
-
-    monkeypatch.setattr(xarm_ros2, 'LATE_ANSWER_WINDOW_S', SHORT_LATE_WINDOW_S)
+def running_episode(make_graph, settle_s: float = 0.0) -> tuple[Graph, XArmDriver]:
+    """An xarm_ros2 'long' episode running against the driver double for ``settle_s``."""
     g = make_graph(**ROS2)
     driver = XArmDriver(g, 100.0, ALL_SERVICES)
     g.ex.spin_for(0.6)
     assert g.start(task='long').success
+    g.ex.spin_for(settle_s)
     return g, driver
+
+
+def running_with_short_late_window(make_graph, monkeypatch) -> tuple[Graph, XArmDriver]:
+    """:func:`running_episode`, late answers taken for SHORT_LATE_WINDOW_S."""
+    from vt_policy_bridge.backends import xarm_ros2
+
+    monkeypatch.setattr(xarm_ros2, 'LATE_ANSWER_WINDOW_S', SHORT_LATE_WINDOW_S)
+    return running_episode(make_graph)
 
 
 def test_xarm_ros2_calls_a_hung_driver_never_answers_are_dropped_from_the_client(make_graph, monkeypatch):
@@ -321,6 +327,26 @@ def test_xarm_ros2_calls_a_hung_driver_never_answers_are_dropped_from_the_client
     bound = (ANSWER_TIMEOUT_S + SHORT_LATE_WINDOW_S) / ANSWER_TIMEOUT_S + 2
     assert len(client.pending) <= bound < sent / 1.5
     assert backend.forgotten >= (hung_for - SHORT_LATE_WINDOW_S - 1.0) / ANSWER_TIMEOUT_S - 2
+
+
+def test_xarm_ros2_every_client_is_emptied_when_the_whole_driver_hangs(make_graph, monkeypatch):
+    """Every service hangs (setpoints, the gripper, then the e-stop's set_state): each client ends up
+    with nothing pending once the late-answer window has passed, not only the servo one."""
+    from vt_policy_bridge.backends import xarm_ros2
+
+    monkeypatch.setattr(xarm_ros2, 'GRIPPER_ANSWER_TIMEOUT_S', 1.0)
+    g, driver = running_with_short_late_window(make_graph, monkeypatch)
+    for name in ALL_SERVICES:
+        driver.lose[name] = set(range(driver.requests[name] + 1, 10**6))
+    g.ex.spin_for(3.0)
+    assert g.trigger('/vt/policy/estop') is not None
+    g.ex.spin_for(SHORT_LATE_WINDOW_S + 5.0)
+    backend = g.node.backend
+    clients = [backend._pose_client, backend._gripper_client, backend._mode_client, backend._state_client,
+               backend._enable_client]
+    assert driver.requests['set_gripper_position'] >= 2 and driver.requests['set_state'] >= 2  # hung calls made
+    assert [len(c.pending) for c in clients] == [0] * 5
+    assert backend.forgotten >= driver.requests['set_gripper_position'] - 1
 
 
 def test_xarm_ros2_a_late_answer_counts_within_the_window_and_is_dropped_after_it(make_graph, monkeypatch):
@@ -348,12 +374,8 @@ def test_xarm_ros2_a_driver_gone_mid_episode_aborts_it_and_is_logged_once_not_at
     """The driver's services vanish (it crashed): every servo tick's call still fails and counts (the
     episode aborts), but the backend warned at each one, 100 lines a second for as long as the bridge
     ran. It warns when a service goes away, and says when it is back (the stream reaches it again)."""
-    g = make_graph(**ROS2)
-    driver = XArmDriver(g, 100.0, ALL_SERVICES)
-    g.ex.spin_for(0.6)
-    assert g.start(task='long').success
+    g, driver = running_episode(make_graph, settle_s=0.3)
     episode = g.node.episode
-    g.ex.spin_for(0.3)
     services = {name: g.ex.bus_services.pop(name) for name in list(g.ex.bus_services) if name.startswith('/xarm/')}
     failures = g.node.backend.failures
     with caplog.at_level(logging.INFO, logger='vt.policy.xarm_ros2'):
@@ -368,6 +390,26 @@ def test_xarm_ros2_a_driver_gone_mid_episode_aborts_it_and_is_logged_once_not_at
     assert driver.requests['set_servo_cartesian_aa'] > sent  # the held pose is streamed to it again
     back = [r.getMessage() for r in caplog.records if 'is available again' in r.getMessage()]
     assert len(back) == 1 and back[0].startswith('/xarm/set_servo_cartesian_aa is available again (')
+
+
+def test_xarm_ros2_an_arm_refusing_every_setpoint_is_warned_of_once_a_second(make_graph, caplog):
+    """An arm in an error state answers every setpoint ret != 0: each refusal counts (the episode
+    aborts), but was warned of at the 100 Hz servo rate; now at the start of the streak and then once
+    a second, and once more when setpoints go through again."""
+    g, driver = running_episode(make_graph, settle_s=0.3)
+    episode = g.node.episode
+    driver.ret['set_servo_cartesian_aa'] = 1
+    with caplog.at_level(logging.INFO, logger='vt.policy.xarm_ros2'):
+        g.ex.spin_for(2.5)
+        refused = driver.requests['set_servo_cartesian_aa']
+        driver.ret.clear()
+        g.ex.spin_for(0.1)
+    assert episode.state.value == 'aborted' and refused > 200  # the hold keeps streaming, every call refused
+    lines = [r for r in caplog.records if r.name == 'vt.policy.xarm_ros2']
+    warned = [r.getMessage() for r in lines if r.levelno == logging.WARNING]
+    assert 2 <= len(warned) <= 3 and warned[0].startswith('/xarm/set_servo_cartesian_aa failed (1 in a row): ')
+    assert [r.getMessage().split(',')[0] for r in lines if r.levelno == logging.INFO] == [
+        '/xarm/set_servo_cartesian_aa goes through again']
 
 
 def test_xarm_ros2_a_gripper_answered_after_the_arm_stopped_is_waited_for(make_graph):

@@ -208,6 +208,7 @@ def test_zero_service_that_never_answers_times_out(make_graph):
     g = make_graph(zero_delay_s=30.0, zero_timeout_s=0.3)
     answer = g.start()
     assert not answer.success and 'did not answer within 0.3 s' in answer.message
+    assert not g.node.zero_client.pending  # the call given up on is dropped from the client (rclpy kept it)
 
 
 def test_arm_holds_when_the_server_is_killed_and_resumes_when_it_returns(make_graph):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
@@ -89,7 +90,8 @@ class BackendOptions:
     :param initial_joints: starting joint positions of simulated backends, radians.
     :param stream_limit: the speed bound of streamed setpoints; by default the safety layer's default
         step limits over ``period_s`` (a backend built without the bridge, in a script, is bounded
-        too); ``None``: unbounded.
+        too); ``None``: unbounded. Backends read :attr:`stream_bound`.
+    :raises ValueError: ``period_s`` is not positive.
     """
 
     clock_ns: Any
@@ -101,16 +103,24 @@ class BackendOptions:
     initial_joints: Mapping[str, float] | None = None
     #: how fast a streamed servo setpoint may move (:class:`~vt_policy_bridge.backends.streaming.StreamLimit`):
     #: the safety layer's step limits over the control period; ``None``: unbounded
-    stream_limit: Any = dataclasses.field(default=_SAFETY_DEFAULTS)
+    stream_limit: Any = _SAFETY_DEFAULTS
 
     def __post_init__(self) -> None:
-        if self.stream_limit is _SAFETY_DEFAULTS:
-            from vt_policy_bridge.backends.streaming import StreamLimit
-            from vt_policy_bridge.safety import SafetyLimits  # imports this module: not at the top
+        if not self.period_s > 0:
+            raise ValueError(f'BackendOptions.period_s must be positive (the control period, s), got {self.period_s!r}')
 
-            defaults = SafetyLimits()
-            object.__setattr__(self, 'stream_limit', StreamLimit.from_steps(
-                defaults.max_step_translation_m, defaults.max_step_rotation_rad, self.period_s))
+    @functools.cached_property
+    def stream_bound(self) -> Any:
+        """The :class:`~vt_policy_bridge.backends.streaming.StreamLimit` in force (``None``: unbounded):
+        ``stream_limit``, or the safety defaults over ``period_s`` (worked out per instance, so that a
+        ``dataclasses.replace`` with another period gets its own)."""
+        if self.stream_limit is not _SAFETY_DEFAULTS:
+            return self.stream_limit
+        from vt_policy_bridge.backends.streaming import StreamLimit
+        from vt_policy_bridge.safety import SafetyLimits  # imports this module: not at the top
+
+        defaults = SafetyLimits()
+        return StreamLimit.from_steps(defaults.max_step_translation_m, defaults.max_step_rotation_rad, self.period_s)
 
 
 class RobotBackend(abc.ABC):

@@ -19,6 +19,7 @@ from collections.abc import Callable
 import numpy as np
 
 from vt_policy_bridge.actions import Pose
+from vt_policy_bridge.backends.failure_log import FailureStreak
 from vt_policy_bridge.errors import BackendError
 from vt_policy_bridge.rotations import interpolate_rotation, rotation_angle
 
@@ -151,6 +152,7 @@ class ServoStreamer:
         self.limit = limit
         #: the last setpoint sent (what the arm was told), under :attr:`lock`
         self.last_pose: Pose | None = None
+        self._failing = FailureStreak(_LOG, 'servo setpoint')
 
     def step(self, now_s: float | None = None) -> Pose | None:
         """Send one setpoint (what the thread does every period); returns it, or None if paused."""
@@ -168,8 +170,9 @@ class ServoStreamer:
         except BackendError as exc:
             self.stats.send_errors += 1
             self.stats.last_error = str(exc)
-            _LOG.warning('servo setpoint failed (%d so far): %s', self.stats.send_errors, exc)
+            self._failing.failed(now, f'{exc} ({self.stats.send_errors} so far)')
             return None
+        self._failing.succeeded()
         if self._last_send is not None:
             self.stats.max_gap_s = max(self.stats.max_gap_s, now - self._last_send)
         self._last_send = now

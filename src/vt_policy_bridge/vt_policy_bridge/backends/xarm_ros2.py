@@ -51,6 +51,7 @@ from vt_policy_bridge.backends.base import (
     RobotBackend,
     RobotState,
 )
+from vt_policy_bridge.backends.failure_log import FailureStreak
 from vt_policy_bridge.backends.streaming import PoseInterpolator, limited, pose_to_mm_aa
 from vt_policy_bridge.errors import BackendError
 from vt_policy_bridge.rotations import matrix_to_rpy
@@ -142,6 +143,7 @@ class XArmRos2Backend(RobotBackend):
         self._abandoned: dict[int, _Call] = {}  # given up on, still listened to for LATE_ANSWER_WINDOW_S
         self.forgotten = 0  # calls given up on and then dropped from their client, never answered
         self._unavailable: dict[str, int] = {}  # service -> calls failed since it was last available
+        self._streaks: dict[str, FailureStreak] = {}  # service -> its refused or unanswered calls in a row
         self._last_sent: tuple[Pose, float] | None = None  # the last setpoint streamed, and when (s)
         self.skipped = 0
         self.failures = 0
@@ -174,21 +176,35 @@ class XArmRos2Backend(RobotBackend):
         self._unanswered[number] = _Call(self._now_s() + timeout_s, timeout_s, client, future)
 
         def check(done: Any) -> None:
+            if self._unanswered.pop(number, None) is not None:
+                late = False
+            elif self._abandoned.pop(number, None) is not None:
+                late = True  # given up on: already counted as a failure
+            else:  # dropped from the client (an answer rclpy had already taken when it was): nobody waits
+                return
             self.answered += 1
-            late = self._unanswered.pop(number, None) is None  # given up on: already counted as a failure
-            self._abandoned.pop(number, None)
             error = done.exception()
             ret = getattr(done.result(), 'ret', 0) if error is None else None
             if error is not None or ret != 0:
                 self.failures += 0 if late else 1
                 self.gripper_failures += int(not late and client is self._gripper_client)
-                self.last_error = f'{client.srv_name}: ' + (str(error) if error is not None else f'ret {ret}')
-                _LOG.warning('%s%s', self.last_error, ' (after it was given up on)' if late else '')
+                self.last_error = f'{name}: ' + (str(error) if error is not None else f'ret {ret}')
+                self._streak(name).failed(self._now_s(), self.last_error + (' (after it was given up on)' if late else ''))
+            elif not late:
+                self._streak(name).succeeded()
             if on_done is not None:
                 on_done(done, error is None and ret == 0)
 
         future.add_done_callback(check)
         return future
+
+    def _streak(self, service: str) -> FailureStreak:
+        """The failures of ``service`` in a row: logged at their start and then once a second, not at
+        the servo rate (an arm in an error state refuses every setpoint)."""
+        streak = self._streaks.get(service)
+        if streak is None:
+            streak = self._streaks[service] = FailureStreak(_LOG, service)
+        return streak
 
     def _on_joint_state(self, msg: Any) -> None:
         stamp = stamp_to_ns(msg.header.stamp) or int(self.options.clock_ns())
@@ -267,7 +283,7 @@ class XArmRos2Backend(RobotBackend):
                 self.failures += 1
                 self.gripper_failures += int(call.client is self._gripper_client)
                 self.last_error = f'{call.client.srv_name}: no answer within {call.timeout_s:g} s'
-                _LOG.warning('%s', self.last_error)
+                self._streak(call.client.srv_name).failed(now, self.last_error)
         for number, call in list(self._abandoned.items()):
             if now >= call.due_s + LATE_ANSWER_WINDOW_S:
                 del self._abandoned[number]
@@ -288,7 +304,7 @@ class XArmRos2Backend(RobotBackend):
             self.interpolator.ramp_from(self._last_sent[0], now, now - self._last_sent[1])
         pose = self.interpolator.setpoint(now)
         if self._last_sent is not None:  # never further from the last setpoint than the safety limits' speed
-            pose = limited(self._last_sent[0], pose, 1.0 / self.rate_hz, self.options.stream_limit)
+            pose = limited(self._last_sent[0], pose, 1.0 / self.rate_hz, self.options.stream_bound)
         self._pending = self._call(self._pose_client, 'xarm_msgs/srv/MoveCartesian', None, ANSWER_TIMEOUT_S,
                                    pose=np.asarray(self._pose_values(pose), dtype=np.float32), timeout=-1.0, radius=-1.0)
         self._pending_number = self.calls

@@ -112,7 +112,7 @@ class XArmSdkBackend(RobotBackend):
         self._lock = threading.RLock()
         self.interpolator = PoseInterpolator(options.period_s)
         self.streamer = ServoStreamer(self._send_servo, self.interpolator, float(settings.get('servo_rate_hz', 200.0)),
-                                      self._clock, options.stream_limit)
+                                      self._clock, options.stream_bound)
         self._last_target: Pose | None = None
         self.faults = 0
         self.last_error = ''
