@@ -366,7 +366,7 @@ def test_an_arm_refusing_every_setpoint_is_logged_once_a_second_not_at_the_strea
     """An arm in an error state refuses every setpoint: each one is counted, but the streamer warned
     at each, 200 lines a second. It warns at the first of a streak and then once a second, and says
     when setpoints go through again."""
-    from vt_policy_bridge.backends.failure_log import FAILURE_LOG_PERIOD_S
+    from vt_policy_bridge.failure_log import FAILURE_LOG_PERIOD_S
 
     backend, apis, clock = make()
     backend.connect()

@@ -189,7 +189,10 @@ def test_xarm_ros2_connect_fails_naming_the_missing_setup_services_and_sends_non
 def test_the_default_stream_bound_follows_the_period_also_through_replace():
     """Without a ``stream_limit`` the bound is the safety defaults over ``period_s``, worked out per
     options: a ``dataclasses.replace`` with another period used to keep the first one's bound."""
+    import copy
     import dataclasses
+    import pickle
+    import time
 
     from vt_policy_bridge.backends.streaming import StreamLimit
 
@@ -198,5 +201,7 @@ def test_the_default_stream_bound_follows_the_period_also_through_replace():
     faster = dataclasses.replace(options, period_s=0.02)
     assert faster.stream_bound == StreamLimit.from_steps(0.03, 0.15, 0.02)
     assert dataclasses.replace(options, stream_limit=None).stream_bound is None
+    for copied in (copy.deepcopy(options), pickle.loads(pickle.dumps(dataclasses.replace(options, clock_ns=time.monotonic_ns)))):
+        assert copied.stream_bound == StreamLimit.from_steps(0.03, 0.15, 0.1)  # the default survives copies
     with pytest.raises(ValueError, match='period_s must be positive'):
         BackendOptions(clock_ns=lambda: 0, arm_joints=DEFAULT_ARM_JOINTS, period_s=0.0)

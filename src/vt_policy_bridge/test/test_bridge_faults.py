@@ -329,6 +329,27 @@ def test_xarm_ros2_calls_a_hung_driver_never_answers_are_dropped_from_the_client
     assert backend.forgotten >= (hung_for - SHORT_LATE_WINDOW_S - 1.0) / ANSWER_TIMEOUT_S - 2
 
 
+def test_xarm_ros2_an_answer_rclpy_had_taken_before_its_call_was_dropped_changes_nothing(make_graph, monkeypatch):
+    """Under rclpy a future's done callbacks run as executor tasks: a response taken just before its
+    call is dropped from the client still reaches the backend. The drop stands: that answer is not
+    counted, and its refusal does not become the error shown. (The removal is made to keep the call
+    here, as rclpy's taken response does.)"""
+    from vt_policy_bridge.backends.xarm_ros2 import ANSWER_TIMEOUT_S
+
+    g, driver = running_with_short_late_window(make_graph, monkeypatch)
+    backend = g.node.backend
+    monkeypatch.setattr(backend._pose_client, 'remove_pending_request', lambda future: None)
+    late = driver.requests['set_servo_cartesian_aa'] + 1
+    driver.delay['set_servo_cartesian_aa'] = lambda n: ANSWER_TIMEOUT_S + SHORT_LATE_WINDOW_S + 1.0 if n == late else 0.0
+    driver.refuse['set_servo_cartesian_aa'] = lambda n: n == late
+    g.ex.spin_for(ANSWER_TIMEOUT_S + SHORT_LATE_WINDOW_S + 0.5)
+    assert backend.forgotten == 1
+    answered, failures = backend.answered, backend.failures
+    g.ex.spin_for(1.0)  # the refusal arrives
+    assert backend.last_error.endswith(f'no answer within {ANSWER_TIMEOUT_S:g} s')
+    assert backend.failures == failures and backend.answered > answered  # the others' answers, not this one's
+
+
 def test_xarm_ros2_every_client_is_emptied_when_the_whole_driver_hangs(make_graph, monkeypatch):
     """Every service hangs (setpoints, the gripper, then the e-stop's set_state): each client ends up
     with nothing pending once the late-answer window has passed, not only the servo one."""

@@ -24,12 +24,14 @@ The prompt, task, schema and condition are also the recording's custom data (``b
 from __future__ import annotations
 
 import logging
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from vt_msgs_py.errors import BagError
+from vt_policy_bridge.failure_log import FailureStreak
 from vt_policy_bridge.messages import EPISODE_INFO, FLOAT64_ARRAY, POLICY_CHUNK, POSE_STAMPED, float_array
 
 _LOG = logging.getLogger('vt.policy.recorder')
@@ -58,6 +60,7 @@ class EpisodeRecorder:
         self._writer.__enter__()
         self.write_errors = 0
         self.messages = 0
+        self._failing = FailureStreak(_LOG, f'recording to {self.folder}', logging.ERROR)
 
     def _write(self, topic: str, msgtype: str, msg: Any, stamp_ns: int) -> None:
         if self._writer is None:
@@ -65,9 +68,11 @@ class EpisodeRecorder:
         try:
             self._writer.write(topic, msg, int(stamp_ns), msgtype=msgtype)
             self.messages += 1
+            self._failing.succeeded()
         except (BagError, OSError, ValueError) as exc:
             self.write_errors += 1
-            _LOG.error('recording %s to %s failed (%d so far): %s', topic, self.folder, self.write_errors, exc)
+            # a bag the disk refused fails every later write: logged once a second, not per message
+            self._failing.failed(time.monotonic(), f'{topic}: {exc} ({self.write_errors} so far)', str(exc))
 
     def episode(self, info: Any, stamp_ns: int) -> None:
         """The ``vt_msgs/EpisodeInfo`` header; its prompt, task, schema, condition also as custom data."""

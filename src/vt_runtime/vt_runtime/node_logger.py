@@ -7,6 +7,7 @@ the robot would have, and a test that runs 60 s of bag time in 1 s sees the same
 from __future__ import annotations
 
 import logging
+import sys
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -28,8 +29,12 @@ class NodeLogger:
 
     def _emit(self, level: int, message: str, throttle_duration_sec: float | None = None,
               once: bool = False, **_ignored: Any) -> bool:
-        # rclpy keys throttling and once by call site; the (level, text) pair is our proxy.
-        key = (message if once else message[:80], level)
+        # keyed by call site, as rclpy's RcutilsLogger keys them (its CallerId: the caller's file,
+        # function and line): a message that names a count or a value is still one line to throttle
+        key: tuple[str, int] = ('', 0)
+        if once or throttle_duration_sec:
+            caller = sys._getframe(2)  # the caller of debug()/info()/warning()/error()
+            key = (caller.f_code.co_filename, caller.f_lineno)
         with self._lock:
             if once:
                 if key in self._once:

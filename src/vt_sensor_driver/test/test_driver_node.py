@@ -47,6 +47,21 @@ def test_publishes_baseline_subtracted_microtesla(harness) -> None:
     h.close()
 
 
+def test_a_counter_that_does_not_advance_is_counted_at_every_frame_and_warned_of_once(harness, caplog) -> None:
+    """seq 7 in every frame (a stuck firmware counter): by the contract each repeat is a device
+    reset (counted, the clock estimate restarts), but the warning came at every frame, 50 a second."""
+    feed = ByteFeed(read_timeout_s=0.01)
+    with caplog.at_level(logging.WARNING, logger='vt.driver_node'):
+        h = harness({'baseline_samples': 0}, lambda: feed)
+        assert h.spin_until(lambda: h.node.reader.connected)
+        feed.push(b''.join(frame(k, 7, 1000 + k * 20000) for k in range(60)))
+        assert h.spin_until(lambda: len(h.raw) == 60)
+        h.close()
+    assert h.node.sequence.resets == 59 and h.node.clock.resets == 59
+    warned = [r.getMessage() for r in caplog.records if r.getMessage().startswith('device reset')]
+    assert warned == ['device reset: seq jumped to 7; clock estimate restarted (1 so far)']
+
+
 def test_normalized_topic_with_a_scale_file(harness, tmp_path: Path) -> None:
     scale = np.full(SHAPE, 20.0)
     write_scale(tmp_path / 'scale.yaml', ['left', 'right'], scale)

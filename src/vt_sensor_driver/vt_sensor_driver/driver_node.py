@@ -206,7 +206,9 @@ class DriverNode:
             event, lost = self.sequence.update(sample.seq)
             if event is SeqEvent.RESET:
                 self.clock.reset()
-                self._log.warning(f'device reset: seq jumped to {sample.seq}; clock estimate restarted')
+                # throttled: a counter that does not advance (stuck firmware) resets at every frame
+                self._log.warning(f'device reset: seq jumped to {sample.seq}; clock estimate restarted'
+                                  f' ({self.sequence.resets} so far)', throttle_duration_sec=5.0)
             elif lost:
                 self.counters.increment('dropped', lost)
         if sample.saturated:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import enum
 import functools
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
@@ -73,8 +74,14 @@ class BackendHealth:
     gripper_failures: int = 0
 
 
-#: :attr:`BackendOptions.stream_limit` when none is given: the safety layer's default step limits
-_SAFETY_DEFAULTS: Any = object()
+class _Default(enum.Enum):
+    """:attr:`BackendOptions.stream_limit` when none is given (an enum member: it stays itself
+    through ``copy.deepcopy`` and pickle, where a bare ``object()`` becomes another object)."""
+
+    SAFETY_LIMITS = 'the safety layer\'s default step limits'
+
+
+_SAFETY_DEFAULTS: Any = _Default.SAFETY_LIMITS
 
 
 @dataclasses.dataclass(frozen=True)

@@ -19,8 +19,8 @@ from collections.abc import Callable
 import numpy as np
 
 from vt_policy_bridge.actions import Pose
-from vt_policy_bridge.backends.failure_log import FailureStreak
 from vt_policy_bridge.errors import BackendError
+from vt_policy_bridge.failure_log import FailureStreak
 from vt_policy_bridge.rotations import interpolate_rotation, rotation_angle
 
 _LOG = logging.getLogger('vt.policy.streaming')
@@ -170,7 +170,7 @@ class ServoStreamer:
         except BackendError as exc:
             self.stats.send_errors += 1
             self.stats.last_error = str(exc)
-            self._failing.failed(now, f'{exc} ({self.stats.send_errors} so far)')
+            self._failing.failed(now, f'{exc} ({self.stats.send_errors} so far)', kind=str(exc))
             return None
         self._failing.succeeded()
         if self._last_send is not None:

@@ -51,9 +51,9 @@ from vt_policy_bridge.backends.base import (
     RobotBackend,
     RobotState,
 )
-from vt_policy_bridge.backends.failure_log import FailureStreak
 from vt_policy_bridge.backends.streaming import PoseInterpolator, limited, pose_to_mm_aa
 from vt_policy_bridge.errors import BackendError
+from vt_policy_bridge.failure_log import FailureStreak
 from vt_policy_bridge.rotations import matrix_to_rpy
 
 _LOG = logging.getLogger('vt.policy.xarm_ros2')
@@ -188,8 +188,10 @@ class XArmRos2Backend(RobotBackend):
             if error is not None or ret != 0:
                 self.failures += 0 if late else 1
                 self.gripper_failures += int(not late and client is self._gripper_client)
-                self.last_error = f'{name}: ' + (str(error) if error is not None else f'ret {ret}')
-                self._streak(name).failed(self._now_s(), self.last_error + (' (after it was given up on)' if late else ''))
+                kind = type(error).__name__ if error is not None else f'ret {ret}'
+                self.last_error = f'{name}: ' + (str(error) if error is not None else kind)
+                self._streak(name).failed(self._now_s(), self.last_error + (' (after it was given up on)' if late else ''),
+                                          kind)
             elif not late:
                 self._streak(name).succeeded()
             if on_done is not None:
@@ -283,7 +285,7 @@ class XArmRos2Backend(RobotBackend):
                 self.failures += 1
                 self.gripper_failures += int(call.client is self._gripper_client)
                 self.last_error = f'{call.client.srv_name}: no answer within {call.timeout_s:g} s'
-                self._streak(call.client.srv_name).failed(now, self.last_error)
+                self._streak(call.client.srv_name).failed(now, self.last_error, 'no answer')
         for number, call in list(self._abandoned.items()):
             if now >= call.due_s + LATE_ANSWER_WINDOW_S:
                 del self._abandoned[number]
