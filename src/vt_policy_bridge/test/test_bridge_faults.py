@@ -310,7 +310,7 @@ def running_with_short_late_window(make_graph, monkeypatch) -> tuple[Graph, XArm
     return running_episode(make_graph)
 
 
-def test_xarm_ros2_calls_a_hung_driver_never_answers_are_dropped_from_the_client(make_graph, monkeypatch):
+def test_xarm_ros2_calls_a_hung_driver_never_answers_are_dropped_from_the_client(make_graph, monkeypatch, caplog):
     """A driver that takes every setpoint and never answers (a hung callback; it is still discovered):
     each call is given up on after ANSWER_TIMEOUT_S, so the stream sends about two a second, and
     rclpy kept every one of them pending for as long as the bridge ran. Now a call is listened to
@@ -321,7 +321,10 @@ def test_xarm_ros2_calls_a_hung_driver_never_answers_are_dropped_from_the_client
     backend, client = g.node.backend, g.node.backend._pose_client
     driver.lose['set_servo_cartesian_aa'] = set(range(driver.requests['set_servo_cartesian_aa'] + 1, 10**6))
     hung_for = SHORT_LATE_WINDOW_S + 6.0
-    g.ex.spin_for(hung_for)
+    with caplog.at_level(logging.WARNING, logger='vt.policy.xarm_ros2'):
+        g.ex.spin_for(hung_for)
+    gave_up = [r.getMessage() for r in caplog.records if 'no answer within' in r.getMessage()]
+    assert 1 <= len(gave_up) <= hung_for + 1  # a line a second at most, not one per give-up
     sent = driver.requests['set_servo_cartesian_aa']
     assert sent >= hung_for / ANSWER_TIMEOUT_S - 2  # given up on one after another: the leak's rate
     bound = (ANSWER_TIMEOUT_S + SHORT_LATE_WINDOW_S) / ANSWER_TIMEOUT_S + 2

@@ -72,3 +72,30 @@ def test_a_dead_server_is_an_outcome_with_the_error_not_an_exception():
         pool.stop()
     assert outcome.request_ns == 7 and outcome.result is None
     assert isinstance(outcome.error, PolicyConnectionError) and not pool.connected
+
+
+def test_a_server_failing_every_request_is_logged_once_a_second_with_every_failure_an_outcome(caplog):
+    """A policy that raises on every request: each request comes back as an error outcome (the
+    safety layer counts them), but the worker warned at each one, at the control rate."""
+    import logging
+
+    from vt_policy_bridge.failure_log import FAILURE_LOG_PERIOD_S
+    from vt_policy_bridge.openpi.server import PolicyServer
+
+    def broken(observation, index):
+        raise RuntimeError('CUDA out of memory')
+
+    with PolicyServer(broken) as server, caplog.at_level(logging.WARNING, logger='vt.policy.worker'):
+        pool = pool_for(server.port, 1)
+        pool.start()
+        try:
+            outcomes: list[InferenceOutcome] = []
+            begin = time.monotonic()
+            while time.monotonic() - begin < 1.5 * FAILURE_LOG_PERIOD_S:
+                if pool.submit({'prompt': 'a'}, len(outcomes)):
+                    outcomes += collect(pool, 1)
+        finally:
+            pool.stop()
+    assert len(outcomes) >= 5 and all(o.error is not None for o in outcomes)  # every failure an outcome
+    warned = [r.getMessage() for r in caplog.records if r.name == 'vt.policy.worker']
+    assert 1 <= len(warned) <= 2 and warned[0].startswith('inference failed (1 in a row): after ')

@@ -23,6 +23,7 @@ from typing import Any
 
 from vt_msgs_py.errors import VtError
 from vt_policy_bridge.errors import PolicyConnectionError, PolicyServerError
+from vt_policy_bridge.failure_log import FailureStreak
 from vt_policy_bridge.observation import Observation
 from vt_policy_bridge.openpi.client import ClientStats, InferenceResult, PolicyClient
 
@@ -65,6 +66,9 @@ class InferenceWorker:
         self._busy = threading.Event()
         self._thread: threading.Thread | None = None
         self.connect_errors = 0
+        # a server failing every request, or observations that never fit it, fail at the control rate
+        self._unusable = FailureStreak(_LOG, 'observation')
+        self._failing = FailureStreak(_LOG, 'inference')
 
     @property
     def connected(self) -> bool:
@@ -146,8 +150,9 @@ class InferenceWorker:
         try:
             data = observation.materialize() if isinstance(observation, Observation) else observation
         except VtError as exc:  # e.g. an image whose encoding cannot feed a policy
-            _LOG.warning('observation not usable: %s', exc)
+            self._unusable.failed(time.monotonic(), f'not usable: {exc}')
             return InferenceOutcome(request_ns, self._clock_ns(), None, exc, self.index)
+        self._unusable.succeeded()
         if not self.client.connected:
             try:
                 self.client.connect()
@@ -157,8 +162,10 @@ class InferenceWorker:
         try:
             result = self.client.infer(data)
         except PolicyServerError as exc:
-            _LOG.warning('inference failed after %.0f ms: %s', (time.monotonic() - start) * 1000, exc)
+            self._failing.failed(time.monotonic(), f'after {(time.monotonic() - start) * 1000:.0f} ms: {exc}',
+                                 type(exc).__name__)
             return InferenceOutcome(request_ns, self._clock_ns(), None, exc, self.index)
+        self._failing.succeeded()
         return InferenceOutcome(request_ns, self._clock_ns(), result, None, self.index)
 
 
