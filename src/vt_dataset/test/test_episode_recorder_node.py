@@ -149,6 +149,26 @@ def test_episodes_number_on_task_changes_apply_to_the_next_and_shutdown_keeps_th
     assert six.custom_data['task'] == 'open the drawer' and six.topics['/joint_states'].count >= 5
 
 
+def test_a_clean_episode_then_one_that_ends_with_an_error_both_stop_and_say_so(tmp_path: Path, caplog) -> None:
+    """The stop summary is INFO for a clean episode and ERROR for one that ended with an error. One call
+    site logged both, and rclpy raises ValueError when a call site changes severity: the second stop
+    failed, its error summary unsaid (the in-process logger keeps rclpy's rule)."""
+    import logging
+    import shutil
+
+    executor, _rig, node, probe = setup(tmp_path)
+    assert trigger(executor, probe, 'start').success
+    executor.spin_for(0.3)
+    assert trigger(executor, probe, 'stop').success
+    second = Path(trigger(executor, probe, 'start').message)
+    executor.spin_for(0.3)
+    shutil.rmtree(second)  # the disk loses the folder: its metadata.yaml cannot be written
+    with caplog.at_level(logging.INFO, logger='vt.vt_dataset_recorder'):
+        answer = trigger(executor, probe, 'stop')
+    assert answer.success and 'ended with an error' in answer.message
+    assert [r.levelname for r in caplog.records if r.getMessage().startswith(f'{second}:')] == ['ERROR']
+
+
 def test_no_task_refuses_to_start_and_an_explicit_list_replaces_the_filter(tmp_path: Path) -> None:
     executor, _rig, _node, probe = setup(tmp_path, task='')
     reply = trigger(executor, probe, 'start')

@@ -242,7 +242,10 @@ class EpisodeRecorderNode:
             self.dropped += bag.dropped
         summary = (f'{bag.folder}: {bag.message_count} messages on {len(self.episode_counts)} topics'
                    + (f', {bag.dropped} dropped' if bag.dropped else '') + problem)
-        (self._log.error if problem or bag.dropped else self._log.info)(summary)
+        if problem or bag.dropped:  # two call sites: rclpy refuses a second severity at one (ValueError)
+            self._log.error(summary)
+        else:
+            self._log.info(summary)
         self._report()
         return True, summary
 

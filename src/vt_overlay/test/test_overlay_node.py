@@ -80,6 +80,30 @@ def test_image_and_compressed_frames_come_back_drawn_in_kind(bench_rig) -> None:
     g.ex.shutdown()
 
 
+def test_each_camera_failing_every_frame_is_named_in_the_log(bench_rig, caplog) -> None:
+    """Both cameras send undecodable frames: one throttled call site named only the first camera
+    (rclpy throttles per call site); each camera gets its line, then one per 5 s."""
+    import logging
+
+    from vt_msgs_py.convert import numpy_to_compressed, numpy_to_image
+
+    g = Graph(bench_rig)
+    with caplog.at_level(logging.ERROR, logger=g.node.log.name):
+        t = g.ex.now_ns() + 10 * MS
+        for _ in range(60):  # 2 s at 30 fps
+            t += 33 * MS
+            front = numpy_to_image(np.full((480, 640, 3), 60, np.uint8), 'rgb8', t, 'front')
+            front.data = front.data[:100]  # truncated
+            side = numpy_to_compressed(np.full((240, 320, 3), 60, np.uint8), 'png', t, 'side', encoding='rgb8')
+            side.data = side.data[:10]
+            g.ex.inject(FRONT_IN, 'sensor_msgs/msg/Image', front, t)
+            g.ex.inject(SIDE_IN, 'sensor_msgs/msg/CompressedImage', side, t)
+            g.ex.spin_for(max(0, t - g.ex.now_ns()) / 1e9 + 0.01)
+    failed = [r.getMessage().split(':')[0] for r in caplog.records if 'frame failed' in r.getMessage()]
+    assert failed == ["camera 'front'", "camera 'side'"]
+    assert g.node.counts['front']['failures'] == g.node.counts['side']['failures'] == 60
+
+
 def test_missing_kinematics_passes_frames_unchanged_with_the_reason(bench_rig) -> None:
     g = Graph(bench_rig)
     front, side = g.feed(100 * MS, joints=False)

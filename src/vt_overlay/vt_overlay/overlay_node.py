@@ -40,6 +40,7 @@ from vt_overlay.renderers.tac_view import TacView
 from vt_overlay.rig import VARIANTS, CameraConfig, Rig, load_rig
 from vt_runtime.context import LATCHED, RELIABLE, SENSOR_DATA, NodeContext, Parameter, SetParametersResult
 from vt_runtime.diagnostics import DiagnosticsPublisher
+from vt_runtime.log_throttle import KeyedThrottle
 from vt_runtime.params import check_value, descriptor_for, field_names, param, parameter_name
 
 
@@ -129,6 +130,7 @@ class OverlayNode:
     def __init__(self, ctx: NodeContext) -> None:
         self.ctx = ctx
         self.log = ctx.get_logger()
+        self._throttle = KeyedThrottle(ctx.now_ns)
         self.params, self.rig = declare_overlay_params(ctx)
         robot = RobotModel.from_file(self.rig.robot.urdf) if self.rig.robot.urdf is not None else None
         self.engine = OverlayEngine(self.rig, robot, settings_from(self.params, self.rig))
@@ -220,7 +222,8 @@ class OverlayNode:
                 self.engine.set_intrinsics(cam.name, camera_info_to_intrinsics(msg))
             except VtError as exc:
                 self._rejected(f'camera_info {cam.name}', 'CameraInfo', str(exc))
-                self.log.warning(f'camera {cam.name!r}: bad CameraInfo: {exc}', throttle_duration_sec=5.0)
+                if self._throttle.due(('camera_info', cam.name), 5.0):  # per camera: rclpy's is per call site
+                    self.log.warning(f'camera {cam.name!r}: bad CameraInfo: {exc}')
                 return
             self._accepted(f'camera_info {cam.name}', 'CameraInfo')
         return on_info
@@ -246,7 +249,8 @@ class OverlayNode:
         except (VtError, cv2.error) as exc:
             counts['failures'] += 1
             status = FrameStatus(False, level='ERROR', reason=f'{type(exc).__name__}: {exc}')
-            self.log.error(f'camera {cam.name!r}: frame failed, passed unchanged: {exc}', throttle_duration_sec=5.0)
+            if self._throttle.due(('frame', cam.name), 5.0):  # per camera: rclpy's is per call site
+                self.log.error(f'camera {cam.name!r}: frame failed, passed unchanged: {exc}')
         if status.drawn:
             counts['markers_only' if status.markers_only else 'drawn'] += 1
         elif self.params.drop_unrendered and self.engine.settings.variant != 'none':

@@ -78,6 +78,26 @@ def test_intermittent_failures_are_throttled_too(lines):
     assert len(lines()) <= 4  # and one "goes through again" per logged streak
 
 
+def test_failures_between_lines_are_told_once_the_calls_go_through_again(lines):
+    """ret 9 10 ms after a logged ret 1, then successes; or 70 refusals right after a logged one:
+    without a later failure line, the successes tell them (once due)."""
+    streak = FailureStreak(_LOG, 'x')
+    streak.failed(0.0, 'ret 1')
+    streak.failed(0.01, 'ret 9')  # within NEW_KIND_GAP_S: not logged yet
+    for k in range(2, 120):
+        streak.succeeded(k * 0.01)
+    assert [m for _, m in lines()] == ['x failed (1 in a row): ret 1', 'x goes through again, after 2 failed in a row',
+                                        'x failed 1 more time(s) since the last line: ret 9 x1']
+    other = FailureStreak(_LOG, 'y')
+    other.failed(0.0, 'ret 1')
+    other.succeeded(0.01)
+    for k in range(2, 72):
+        other.failed(k * 0.01, 'ret 1')
+    for k in range(72, 150):
+        other.succeeded(k * 0.01)
+    assert [m for _, m in lines()][-1] == 'y failed 70 more time(s) since the last line: ret 1 x70'
+
+
 def test_the_level_is_the_callers(lines):
     streak = FailureStreak(_LOG, 'recording to /tmp/ep', logging.ERROR)
     streak.failed(0.0, 'disk full')

@@ -50,6 +50,7 @@ from vt_policy_bridge.trials import TrialKeeper
 from vt_policy_bridge.worker import WorkerPool
 from vt_policy_bridge.zeroing import call_trigger
 from vt_runtime.context import LATCHED, RELIABLE, SENSOR_DATA, NodeContext, SetParametersResult
+from vt_runtime.log_throttle import KeyedThrottle
 from vt_runtime.params import declare_params
 
 __all__ = ['BridgeNode', 'Params', 'main', 'prepare_process']
@@ -69,6 +70,7 @@ class BridgeNode:
     def __init__(self, ctx: NodeContext) -> None:
         self.ctx = ctx
         self.log = ctx.get_logger()
+        self._throttle = KeyedThrottle(ctx.now_ns)  # safety lines, per reason
         self.p = p = declare_params(ctx, Params)
         self.schema = node_setup.build_schema(p.schema, p.image_topics)
         node_setup.check_backend_takes(self.schema, p.backend)
@@ -254,7 +256,8 @@ class BridgeNode:
         msg = safety_intervention(event.reason, event.detail, step, episode_id, event.stamp_ns)
         self.intervention_pub.publish(msg)
         self.trials.record(INTERVENTION_TOPIC, SAFETY_INTERVENTION, msg, event.stamp_ns)
-        self.log.warning(f'safety: {event.reason}: {event.detail}', throttle_duration_sec=1.0)
+        if self._throttle.due(event.reason, 1.0):  # per reason: rclpy's throttle is per call site
+            self.log.warning(f'safety: {event.reason}: {event.detail}')
 
     @property
     def state(self) -> str:

@@ -58,8 +58,17 @@ class FailureStreak:
                         f'; since the last line: {since}' if since else '', error)
         self._last_s, self._kind, self._since, self._logged_streak = now_s, kind, collections.Counter(), True
 
-    def succeeded(self) -> None:
-        """The call went through: the streak, if there was one, is over (said, when it was logged)."""
+    def succeeded(self, now_s: float | None = None) -> None:
+        """The call went through at ``now_s``: the streak, if there was one, is over (said, when it was
+        logged). Failures not logged yet are summed up once their line is due: a streak that ended
+        before its next line would otherwise never be told."""
+        if self._since and now_s is not None:
+            last = self._last_s
+            if last is None or now_s < last or now_s - last >= FAILURE_LOG_PERIOD_S:
+                since = ', '.join(f'{k} x{n}' for k, n in self._since.items())
+                self.logger.log(self.level, '%s failed %d more time(s) since the last line: %s', self.what,
+                                sum(self._since.values()), since)
+                self._last_s, self._since = now_s, collections.Counter()
         if self.count and self._logged_streak:
             self.logger.info('%s goes through again, after %d failed in a row', self.what, self.count)
         self.count, self._logged_streak = 0, False

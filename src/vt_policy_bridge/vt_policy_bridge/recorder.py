@@ -68,7 +68,7 @@ class EpisodeRecorder:
         try:
             self._writer.write(topic, msg, int(stamp_ns), msgtype=msgtype)
             self.messages += 1
-            self._failing.succeeded()
+            self._failing.succeeded(time.monotonic())
         except (BagError, OSError, ValueError) as exc:
             self.write_errors += 1
             # a bag the disk refused fails every later write: logged once a second, not per message

@@ -152,7 +152,7 @@ class InferenceWorker:
         except VtError as exc:  # e.g. an image whose encoding cannot feed a policy
             self._unusable.failed(time.monotonic(), f'not usable: {exc}')
             return InferenceOutcome(request_ns, self._clock_ns(), None, exc, self.index)
-        self._unusable.succeeded()
+        self._unusable.succeeded(time.monotonic())
         if not self.client.connected:
             try:
                 self.client.connect()
@@ -165,7 +165,7 @@ class InferenceWorker:
             self._failing.failed(time.monotonic(), f'after {(time.monotonic() - start) * 1000:.0f} ms: {exc}',
                                  type(exc).__name__)
             return InferenceOutcome(request_ns, self._clock_ns(), None, exc, self.index)
-        self._failing.succeeded()
+        self._failing.succeeded(time.monotonic())
         return InferenceOutcome(request_ns, self._clock_ns(), result, None, self.index)
 
 

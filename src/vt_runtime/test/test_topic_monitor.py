@@ -43,6 +43,22 @@ def test_reports_rates_and_warns_about_silent_topics() -> None:
     ex.shutdown()
 
 
+def test_every_silent_topic_is_warned_of_once(caplog) -> None:
+    """One call site warns of every silent topic: with rclpy's per-call-site ``once`` only the
+    first topic would ever be named. Each is named once, however long it stays silent."""
+    import logging
+
+    ex = Executor(start_ns=T0)
+    with caplog.at_level(logging.WARNING, logger='vt.monitor'):
+        ex.spawn(TopicMonitorNode, 'monitor', parameters={
+            'topics': ['/a', '/b'], 'types': ['std_msgs/msg/String', 'std_msgs/msg/String'],
+            'period_s': 1.0, 'stale_after_s': 0.5})
+        ex.spin_for(5.0)
+    ex.shutdown()
+    lines = [r.getMessage().split(' ')[0] for r in caplog.records if 'has not published' in r.getMessage()]
+    assert lines == ['/a', '/b']
+
+
 def test_one_type_per_topic() -> None:
     ex = Executor()
     with pytest.raises(ConfigError, match='1 types for 2 topics'):

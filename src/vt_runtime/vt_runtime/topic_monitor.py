@@ -20,6 +20,7 @@ from typing import Any
 from vt_msgs_py.errors import ConfigError
 from vt_runtime.context import SENSOR_DATA, NodeContext
 from vt_runtime.diagnostics import Counters, DiagnosticsPublisher
+from vt_runtime.log_throttle import KeyedThrottle
 from vt_runtime.params import declare_params, param
 
 
@@ -48,6 +49,7 @@ class TopicMonitorNode:
                               f'{len(self.params.types)} types for {len(self.params.topics)} topics; '
                               'give one type per topic, in the same order')
         self._ctx = ctx
+        self._warned = KeyedThrottle(ctx.now_ns)  # the silent topics already warned of
         self._start_ns = ctx.now_ns()
         self._counters = Counters(ctx.now_ns, self.params.window_s)
         self._last_ns: dict[str, int] = {}
@@ -94,9 +96,8 @@ class TopicMonitorNode:
             values = {'count': entry['count'], 'rate': f"{entry['rate_hz']:.3g} Hz"}
             if entry['age_s'] is None:
                 level, message = 'WARN', 'no message yet'
-                if since_start > self.params.stale_after_s:
-                    self._ctx.get_logger().warning(f'{topic} has not published in {since_start:.1f} s',
-                                                   once=True)
+                if since_start > self.params.stale_after_s and self._warned.due(topic, None):  # once per topic
+                    self._ctx.get_logger().warning(f'{topic} has not published in {since_start:.1f} s')
             elif entry['age_s'] > self.params.stale_after_s:
                 level, message = 'WARN', f"silent for {entry['age_s']:.2f} s"
                 values['age'] = f"{entry['age_s']:.3f} s"

@@ -172,7 +172,7 @@ class ServoStreamer:
             self.stats.last_error = str(exc)
             self._failing.failed(now, f'{exc} ({self.stats.send_errors} so far)', kind=str(exc))
             return None
-        self._failing.succeeded()
+        self._failing.succeeded(now)
         if self._last_send is not None:
             self.stats.max_gap_s = max(self.stats.max_gap_s, now - self._last_send)
         self._last_send = now

@@ -193,7 +193,7 @@ class XArmRos2Backend(RobotBackend):
                 self._streak(name).failed(self._now_s(), self.last_error + (' (after it was given up on)' if late else ''),
                                           kind)
             elif not late:
-                self._streak(name).succeeded()
+                self._streak(name).succeeded(self._now_s())
             if on_done is not None:
                 on_done(done, error is None and ret == 0)
 

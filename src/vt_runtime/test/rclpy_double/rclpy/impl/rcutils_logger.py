@@ -1,37 +1,55 @@
 """rclpy/rclpy/impl/rcutils_logger.py: RcutilsLogger.debug/info/warning/error/fatal(message, **kwargs).
 
-kwargs are rcutils' features: ``throttle_duration_sec``, ``throttle_time_source_type``,
-``skip_first``, ``once``. The double records every emitted line in ``records``.
+As in Jazzy's: kwargs are rcutils' filters (``throttle_duration_sec``, ``throttle_time_source_type``,
+``skip_first``, ``once``; anything else is a ``TypeError``), and each call site (its ``CallerId``:
+function, file, line, bytecode offset) gets one context on its first call: the same site called
+with another severity or other filters raises ``ValueError``. Filters run in rclpy's order
+(throttle on ``time.monotonic``, skip_first, once). The double records every emitted line in
+``records``.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from typing import Any
+
+_FILTER_KEYS = ('throttle_duration_sec', 'throttle_time_source_type', 'skip_first', 'once')
 
 
 class RcutilsLogger:
     def __init__(self, name: str = '') -> None:
         self.name = name
         self.records: list[tuple[str, str]] = []
-        self._once: set[tuple[str, str]] = set()
-        self._last: dict[tuple[str, str], float] = {}
+        self._contexts: dict[tuple[str, str, int, int], dict[str, Any]] = {}
 
     def _log(self, severity: str, message: str, **kwargs: Any) -> bool:
-        unknown = set(kwargs) - {'throttle_duration_sec', 'throttle_time_source_type', 'skip_first', 'once'}
+        unknown = set(kwargs) - set(_FILTER_KEYS)
         if unknown:
             raise TypeError(f'invalid keyword arguments: {sorted(unknown)}')
-        key = (severity, message)
-        if kwargs.get('once'):
-            if key in self._once:
-                return False
-            self._once.add(key)
-        period = kwargs.get('throttle_duration_sec')
-        if period:
+        frame = sys._getframe(2)  # the caller of debug()/info()/...: rclpy's _find_caller
+        caller = (frame.f_code.co_name, frame.f_code.co_filename, frame.f_lineno, frame.f_lasti)
+        filters = {key: kwargs[key] for key in ('throttle_duration_sec', 'skip_first', 'once') if kwargs.get(key)}
+        context = self._contexts.get(caller)
+        if context is None:
+            context = self._contexts[caller] = {'severity': severity, 'filters': filters, 'last': 0.0,
+                                                'skipped': False, 'logged': False}
+        elif context['severity'] != severity:
+            raise ValueError('Logger severity cannot be changed between calls.')
+        elif context['filters'] != filters:
+            raise ValueError('Requested logging filters cannot be changed between calls.')
+        if 'throttle_duration_sec' in filters:
             now = time.monotonic()
-            if key in self._last and now - self._last[key] < period:
+            if now < context['last'] + filters['throttle_duration_sec']:
                 return False
-            self._last[key] = now
+            context['last'] = now
+        if 'skip_first' in filters and not context['skipped']:
+            context['skipped'] = True
+            return False
+        if 'once' in filters:
+            if context['logged']:
+                return False
+            context['logged'] = True
         self.records.append((severity, message))
         return True
 
@@ -44,7 +62,8 @@ class RcutilsLogger:
     def warning(self, message: str, **kwargs: Any) -> bool:
         return self._log('WARN', message, **kwargs)
 
-    warn = warning
+    def warn(self, message: str, **kwargs: Any) -> bool:
+        return self._log('WARN', message, **kwargs)
 
     def error(self, message: str, **kwargs: Any) -> bool:
         return self._log('ERROR', message, **kwargs)
