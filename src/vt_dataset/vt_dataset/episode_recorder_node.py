@@ -51,6 +51,7 @@ from vt_msgs_py.errors import VtError
 from vt_msgs_py.typestore import deserialize
 from vt_runtime.context import Durability, NodeContext, Parameter, QoS, Reliability, SetParametersResult
 from vt_runtime.diagnostics import DiagnosticsPublisher
+from vt_runtime.log_throttle import KeyedThrottle
 from vt_runtime.params import declare_params, param
 from vt_runtime.recorder import to_bag_qos
 
@@ -89,6 +90,7 @@ class EpisodeRecorderNode:
         self.ctx = ctx
         self.params = declare_params(ctx, Params)
         self._log = ctx.get_logger()
+        self._throttle = KeyedThrottle(ctx.now_ns)  # per topic: every topic's callback is one call site
         self.output_dir = Path(self.params.output_dir)
         self._task, self._operator = self.params.task, self.params.operator
         ctx.add_on_set_parameters_callback(self._on_set)
@@ -180,7 +182,8 @@ class EpisodeRecorderNode:
                         return  # the writer is behind (a full queue): dropped, counted by the writer
                 except VtError as exc:  # one bad message must not end the episode
                     self.write_errors += 1
-                    self._log.error(f'{topic}: not recorded: {exc}', throttle_duration_sec=5.0)
+                    if self._throttle.due(('write', topic), 5.0):  # per topic: the closures share one call site
+                        self._log.error(f'{topic}: not recorded: {exc}')
                     return
                 self.episode_counts[topic] = self.episode_counts.get(topic, 0) + 1
         return on_message
@@ -192,7 +195,8 @@ class EpisodeRecorderNode:
             try:
                 known = bool(deserialize(data, TAXELS).normalized)
             except VtError as exc:
-                self._log.warning(f'{topic}: undecodable TaxelArray, not recorded: {exc}', throttle_duration_sec=5.0)
+                if self._throttle.due(('decode', topic), 5.0):
+                    self._log.warning(f'{topic}: undecodable TaxelArray, not recorded: {exc}')
                 return False
             self._normalized[topic] = known
             if known:

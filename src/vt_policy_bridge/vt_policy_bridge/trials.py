@@ -30,6 +30,7 @@ from vt_policy_bridge.messages import (
 from vt_policy_bridge.recorder import COMMANDED_POSE_TOPIC, TRIAL_TOPIC, EpisodeRecorder
 from vt_policy_bridge.safety import SentCommand
 from vt_policy_bridge.worker import InferenceOutcome
+from vt_runtime.log_throttle import KeyedThrottle
 
 if TYPE_CHECKING:
     from vt_policy_bridge.bridge_node import BridgeNode
@@ -51,6 +52,7 @@ class TrialKeeper(EpisodeListener):
         self.episode: Episode | None = None
         self.awaiting_score = False
         self.last_trial: dict[str, Any] | None = None
+        self._throttle = KeyedThrottle(node.ctx.now_ns)
 
     # --- recording ---------------------------------------------------------------------------------
     def unique_id(self, base: str) -> str:
@@ -113,7 +115,10 @@ class TrialKeeper(EpisodeListener):
             self.record(COMMANDED_POSE_TOPIC, POSE_STAMPED, msg, sent.stamp_ns)
 
     def on_server_error(self, error: str, stamp_ns: int) -> None:
-        self.node.log.warning(f'policy server: {error}', throttle_duration_sec=2.0)
+        # per kind of problem (the text before its first colon): one rclpy throttle for all of them
+        # let observations unusable over and over hide a reply without actions
+        if self._throttle.due(error.split(':', 1)[0], 2.0):
+            self.node.log.warning(f'policy server: {error}')
 
     def on_end(self, state: EpisodeState, reason: str, stamp_ns: int) -> None:
         self.node.publish_status()

@@ -82,3 +82,15 @@ def test_a_keyed_throttle_lets_each_key_through_on_its_own() -> None:
     assert throttle.due('topic', None) and not throttle.due('topic', None)  # None: once per key
     clock.ns = 1_000_000_000  # the clock stepped back: due again, not silenced for 4 s
     assert throttle.due('front', 5.0)
+
+
+def test_a_clock_stepped_back_does_not_silence_a_throttled_line(logged) -> None:
+    """The real-time executor's clock is the system clock: after it steps back an hour, a throttled
+    line stayed silent for that hour."""
+    clock = Clock()
+    log = NodeLogger('probe', clock)
+    clock.ns = 3_600_000_000_000
+    for k in range(4):
+        log.warning(f'late {k}', throttle_duration_sec=1.0)
+        clock.ns = (0 if k == 0 else clock.ns + 1_100_000_000)
+    assert logged() == ['late 0', 'late 1', 'late 2', 'late 3']

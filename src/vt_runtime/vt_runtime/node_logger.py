@@ -94,7 +94,8 @@ class _Site:
         ``once`` then stops), as in rclpy."""
         period, skip_first, once = self.filters
         if period:
-            if self.last_ns is not None and now_ns < self.last_ns + period * 1e9:
+            # a clock stepped back (the real-time executor's is the system clock) does not silence it
+            if self.last_ns is not None and self.last_ns <= now_ns < self.last_ns + period * 1e9:
                 return False
             self.last_ns = now_ns
         if skip_first and not self.skipped:
