@@ -177,6 +177,10 @@ def test_xarm_ros2_connect_fails_naming_the_missing_setup_services_and_sends_non
         ex.spin_for(0.05)
         assert not backend.connected and driver.requests == []  # not even set_state(0) alone
         assert backend.health().failures == 2 and backend.health().last_error == str(error.value)
+        for _ in range(5):  # the bridge retries every 2 s while it waits for the driver
+            with pytest.raises(BackendError):
+                backend.connect()
+        assert backend.health().failures == 2  # the same two missing services, counted once
         with pytest.raises(BackendError, match='not connected'):
             backend.send_pose_target(Pose(np.array([0.4, 0.0, 0.3]), DOWN))
         late = FakeXArmDriver(ex, ('set_mode', 'motion_enable'))  # the driver's other services come up

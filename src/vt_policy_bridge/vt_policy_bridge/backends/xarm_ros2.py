@@ -144,6 +144,7 @@ class XArmRos2Backend(RobotBackend):
         self.forgotten = 0  # calls given up on and then dropped from their client, never answered
         self._unavailable: dict[str, int] = {}  # service -> calls failed since it was last available
         self._streaks: dict[str, FailureStreak] = {}  # service -> its refused or unanswered calls in a row
+        self._setup_missing: tuple[str, ...] = ()  # setup services missing at the last connect attempt
         self._last_sent: tuple[Pose, float] | None = None  # the last setpoint streamed, and when (s)
         self.skipped = 0
         self.failures = 0
@@ -223,11 +224,15 @@ class XArmRos2Backend(RobotBackend):
         clients = (self._enable_client, self._mode_client, self._state_client)
         missing = [c.srv_name for c in clients if not c.service_is_ready()]
         if missing:
-            self.failures += len(missing)
+            # counted once while the same services stay missing: the bridge retries every 2 s, and
+            # the count (diagnostics' backend_failures) would otherwise grow for as long as it waits
+            self.failures += len(set(missing) - set(self._setup_missing))
+            self._setup_missing = tuple(missing)
             self.last_error = (f'xarm_ros2 backend: cannot put the arm in servo mode, {", ".join(missing)} '
                                f'{"is" if len(missing) == 1 else "are"} not available (is the xarm_ros2 driver '
                                'running in this namespace?)')
             raise BackendError(self.last_error)
+        self._setup_missing = ()
         self._call(self._enable_client, 'xarm_msgs/srv/SetInt16ById', id=8, data=1)
         self._call(self._mode_client, 'xarm_msgs/srv/SetInt16', data=1)
         self._call(self._state_client, 'xarm_msgs/srv/SetInt16', data=0)
