@@ -53,7 +53,7 @@ class FailureStreak:
         if not due:
             self._since[kind] += 1
             return
-        since = ', '.join(f'{k} x{n}' for k, n in self._since.items())
+        since = self._untold()
         self.logger.log(self.level, '%s failed (%d in a row%s): %s', self.what, self.count,
                         f'; since the last line: {since}' if since else '', error)
         self._last_s, self._kind, self._since, self._logged_streak = now_s, kind, collections.Counter(), True
@@ -65,10 +65,13 @@ class FailureStreak:
         if self._since and now_s is not None:
             last = self._last_s
             if last is None or now_s < last or now_s - last >= FAILURE_LOG_PERIOD_S:
-                since = ', '.join(f'{k} x{n}' for k, n in self._since.items())
                 self.logger.log(self.level, '%s failed %d more time(s) since the last line: %s', self.what,
-                                sum(self._since.values()), since)
+                                sum(self._since.values()), self._untold())
                 self._last_s, self._since = now_s, collections.Counter()
         if self.count and self._logged_streak:
             self.logger.info('%s goes through again, after %d failed in a row', self.what, self.count)
         self.count, self._logged_streak = 0, False
+
+    def _untold(self) -> str:
+        """The failures not logged since the last line, by kind (``'ret 1 x99, ret 9 x1'``)."""
+        return ', '.join(f'{kind} x{n}' for kind, n in self._since.items())

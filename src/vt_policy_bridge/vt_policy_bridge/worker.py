@@ -162,8 +162,8 @@ class InferenceWorker:
         try:
             result = self.client.infer(data)
         except PolicyServerError as exc:
-            self._failing.failed(time.monotonic(), f'after {(time.monotonic() - start) * 1000:.0f} ms: {exc}',
-                                 type(exc).__name__)
+            now = time.monotonic()
+            self._failing.failed(now, f'after {(now - start) * 1000:.0f} ms: {exc}', type(exc).__name__)
             return InferenceOutcome(request_ns, self._clock_ns(), None, exc, self.index)
         self._failing.succeeded(time.monotonic())
         return InferenceOutcome(request_ns, self._clock_ns(), result, None, self.index)
