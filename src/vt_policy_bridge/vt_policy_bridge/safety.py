@@ -30,9 +30,9 @@ actually sent after clamping (``None`` when nothing was). A failing robot comman
 lets the episode end after a few in a row (the gripper goes first, so a failing gripper leaves the
 arm where it was instead of moving it without its grasp).
 
-The joint move of a pose target is predicted once per step (:meth:`EeKinematics.predict_joint_step`)
-and judged against the per-step joint bound (near the wrist singularity a 0.15 rad rotation needs
-0.55 rad, 5.5 rad/s at 10 Hz) and the limit band; only a step that has to be scaled is predicted again.
+The joint rules (``joint_step``, ``joint_limit``) are :class:`~vt_policy_bridge.joint_guard.JointGuard`'s:
+the joint move of a pose target is predicted once per step and judged against the per-step joint
+bound and the limit band; only a step that has to be scaled is predicted again.
 """
 
 from __future__ import annotations
@@ -40,7 +40,6 @@ from __future__ import annotations
 import collections
 import dataclasses
 import logging
-import math
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
@@ -49,6 +48,7 @@ import numpy as np
 from vt_policy_bridge.actions import Command, Pose
 from vt_policy_bridge.backends.base import RobotBackend
 from vt_policy_bridge.errors import BackendError
+from vt_policy_bridge.joint_guard import JointGuard
 from vt_policy_bridge.kinematics import EeKinematics, JointLimit
 from vt_policy_bridge.rotations import interpolate_rotation, rotation_angle
 
@@ -128,13 +128,11 @@ class SafetyLayer:
                  on_intervention: Callable[[Intervention], None] | None = None,
                  period_s: float | None = None) -> None:
         self.backend = backend
-        self.limits = limits
-        self.joint_limits = dict(joint_limits)
-        self.kinematics = kinematics
+        self._limits = limits
         self.on_intervention = on_intervention
         self.period_s = float(period_s if period_s is not None else backend.options.period_s)
-        #: URDF velocity limits of the arm joints, rad/s (from the kinematics; none: unbounded)
-        self.velocity_limits: dict[str, float] = dict(getattr(kinematics, 'velocity_limits', {}))
+        #: the joint rules (``joint_step``, ``joint_limit``)
+        self.joints = JointGuard(limits, joint_limits, kinematics, self.period_s, self._intervene)
         self.counts: collections.Counter[str] = collections.Counter()
         self.estopped = False
         self._last_pose: Pose | None = None
@@ -149,6 +147,15 @@ class SafetyLayer:
         #: the last robot command error ('' before the first)
         self.last_backend_error = ''
         self._failures_seen = 0  # the backend's health().failures already counted (check_backend)
+
+    @property
+    def limits(self) -> SafetyLimits:
+        return self._limits
+
+    @limits.setter
+    def limits(self, limits: SafetyLimits) -> None:
+        """New limits (the bridge's parameters changed at runtime): the joint rules take them too."""
+        self._limits = self.joints.limits = limits
 
     # --- bookkeeping --------------------------------------------------------------------------------
     def _intervene(self, reason: str, detail: str, stamp_ns: int) -> None:
@@ -252,14 +259,14 @@ class SafetyLayer:
         pose: Pose | None = None
         joints: dict[str, float] | None = None
         if command.pose is not None:
-            checked = self._check_joint_move(measured_joints, self._clamp_pose(command.pose, clamped, stamp_ns),
-                                             clamped, stamp_ns)
+            checked = self.joints.check_pose_step(measured_joints, self._clamp_pose(command.pose, clamped, stamp_ns),
+                                                  self._last_pose, clamped, stamp_ns)
             if checked is None:
                 self.backend.hold()
                 return None
             pose = checked
         else:
-            joints = self._clamp_joints(command.joints or {}, clamped, stamp_ns)
+            joints = self.joints.clamp_joint_targets(command.joints or {}, self._last_joints, clamped, stamp_ns)
         gripper = None
         try:
             if self._gripper_sent is None or closure != self._gripper_sent:
@@ -316,106 +323,3 @@ class SafetyLayer:
             self._intervene('workspace', f'target {np.round(position, 4).tolist()} m clamped to '
                             f'{np.round(inside, 4).tolist()} m', stamp_ns)
         return Pose(inside, rotation)
-
-    def _predict(self, measured: Mapping[str, float], target: Pose) -> dict[str, float] | None:
-        """The arm-joint move that reaches ``target`` from ``measured`` (``None``: no kinematics or joints)."""
-        if self.kinematics is None or not all(n in measured for n in self.kinematics.arm_joints):
-            return None
-        step = self.kinematics.predict_joint_step(measured, target.matrix())
-        return {n: float(d) for n, d in zip(self.kinematics.arm_joints, step, strict=True)}
-
-    def _joint_step_limit(self, name: str) -> float:
-        """The largest joint move per step: ``max_step_joint_rad`` or URDF velocity x period, radians."""
-        return min(self.limits.max_step_joint_rad, self.velocity_limits.get(name, math.inf) * self.period_s)
-
-    def _step_ratio(self, deltas: Mapping[str, float]) -> tuple[float, str]:
-        """(smallest limit / |step| over the joints, that joint); a ratio >= 1 is within every limit."""
-        ratio, worst = math.inf, ''
-        for name, dq in deltas.items():
-            if dq != 0.0 and self._joint_step_limit(name) / abs(dq) < ratio:
-                ratio, worst = self._joint_step_limit(name) / abs(dq), name
-        return ratio, worst
-
-    def _check_joint_move(self, measured: Mapping[str, float], target: Pose, clamped: list[str],
-                          stamp_ns: int) -> Pose | None:
-        """Judge the predicted joint move of ``target``: scaled to the joint step limits, refused past the
-        limit band (``None``: refused and counted)."""
-        deltas = self._predict(measured, target)
-        if deltas is not None:
-            ratio, worst = self._step_ratio(deltas)
-            if ratio < 1.0:
-                scaled = self._scale_to_joint_steps(measured, target, deltas, ratio, worst, stamp_ns)
-                if scaled is None:
-                    return None
-                target, deltas = scaled
-                clamped.append('joint_step')
-        if self._drives_past_joint_limit(measured, deltas, stamp_ns):
-            return None
-        return target
-
-    def _scale_to_joint_steps(self, measured: Mapping[str, float], target: Pose, deltas: Mapping[str, float],
-                              ratio: float, worst: str, stamp_ns: int) -> tuple[Pose, dict[str, float]] | None:
-        """Move ``target`` back towards the last target until its predicted joint move is within limits.
-
-        The fraction of the step kept is the limit ratio with 2 % to spare, re-predicted (the move
-        grows faster than linearly near a singularity), at most three times; refused without a last
-        target, or when even that is not enough (the measured joints lag the last target).
-        """
-        dq, limit = deltas[worst], self._joint_step_limit(worst)
-        detail = (f'{worst} step {dq:.3f} rad ({abs(dq) / self.period_s:.2f} rad/s) above its {limit:.3f} rad '
-                  f'limit (max_step_joint_rad {self.limits.max_step_joint_rad:.3f}, URDF velocity '
-                  f'{self.velocity_limits.get(worst, math.inf):.2f} rad/s x {self.period_s:.3f} s)')
-        last = self._last_pose
-        if last is not None:
-            low, high = np.asarray(self.limits.workspace_min), np.asarray(self.limits.workspace_max)
-            fraction = 1.0
-            for _ in range(3):
-                fraction *= 0.98 * ratio
-                candidate = Pose(np.clip(last.position + fraction * (target.position - last.position), low, high),
-                                 interpolate_rotation(last.rotation, target.rotation, fraction))
-                predicted = self._predict(measured, candidate) or {}  # never None: same joints as before
-                ratio, _ = self._step_ratio(predicted)
-                if ratio >= 1.0:
-                    self._intervene('joint_step', f'{detail}: pose step scaled to {fraction:.2f}', stamp_ns)
-                    return candidate, predicted
-        self._intervene('joint_step', f'{detail}: refused', stamp_ns)
-        return None
-
-    def _drives_past_joint_limit(self, measured: Mapping[str, float], deltas: Mapping[str, float] | None,
-                                 stamp_ns: int) -> bool:
-        margin = self.limits.joint_margin_rad
-        names = [n for n in self.joint_limits if n in measured]
-        if not names:
-            return False
-        deltas = deltas if deltas is not None else dict.fromkeys(names, 0.0)
-        for name in names:
-            low, high = self.joint_limits[name]
-            q, dq = float(measured[name]), float(deltas.get(name, 0.0))
-            predicted = q + dq
-            if (predicted < low + margin and dq <= 0) or (predicted > high - margin and dq >= 0):
-                self._intervene('joint_limit', f'{name} at {q:.3f} rad would move to {predicted:.3f} rad, '
-                                f'limits [{low:.3f}, {high:.3f}] - {margin:.3f} margin: refused', stamp_ns)
-                return True
-        return False
-
-    def _clamp_joints(self, joints: Mapping[str, float], clamped: list[str], stamp_ns: int) -> dict[str, float]:
-        out: dict[str, float] = {}
-        margin = self.limits.joint_margin_rad
-        for name, value in joints.items():
-            target = float(value)
-            if self._last_joints is not None and name in self._last_joints:
-                previous = self._last_joints[name]
-                step = target - previous
-                if abs(step) > self.limits.max_step_joint_rad:
-                    target = previous + np.sign(step) * self.limits.max_step_joint_rad
-                    clamped.append('joint_step')
-                    self._intervene('joint_step', f'{name} step {step:.3f} rad clamped', stamp_ns)
-            if name in self.joint_limits:
-                low, high = self.joint_limits[name]
-                bounded = min(max(target, low + margin), high - margin)
-                if bounded != target:
-                    clamped.append('joint_limit')
-                    self._intervene('joint_limit', f'{name} target {target:.3f} rad clamped to {bounded:.3f}', stamp_ns)
-                    target = bounded
-            out[name] = float(target)
-        return out
