@@ -130,6 +130,25 @@ def test_failing_streamed_setpoints_abort_the_episode(make_graph, sdk_arm):
     assert episode.safety.counts['backend_error'] == 3 and episode.steps_executed < 10
 
 
+def test_the_sdk_arm_is_published_with_the_gripper_in_messages_of_its_own_stamp(make_graph, sdk_arm):
+    """The SDK backend reads the gripper (a Modbus command) every 0.1 s and the arm at the state
+    rate (30 Hz): an arm reading newer than the gripper's goes out alone, and each gripper reading
+    goes out once, with its own stamp, so that consumers merging by name never see it re-stamped."""
+    g = make_graph(zero_service='', backend='xarm_sdk', xarm_ip='192.168.1.185', xarm_mode=1)
+    assert g.node.backend.connected, g.node.backend_error
+    seen: list[tuple[tuple[str, ...], int]] = []
+    g.probe.create_subscription('sensor_msgs/msg/JointState', '/joint_states', lambda m: seen.append(
+        (tuple(m.name), m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)), RELIABLE)
+    g.ex.spin_for(1.0)
+    arm = [stamp for names, stamp in seen if set(names) <= set(DEFAULT_ARM_JOINTS)]
+    gripper = [stamp for names, stamp in seen if not set(names) & set(DEFAULT_ARM_JOINTS)]
+    both = [stamp for names, stamp in seen if set(names) & set(DEFAULT_ARM_JOINTS) and set(names) - set(DEFAULT_ARM_JOINTS)]
+    assert len(arm) + len(both) >= 20  # every state tick (30 Hz) publishes the arm
+    readings = sorted(gripper + both)  # one message per gripper reading, arm with it or alone
+    assert len(set(readings)) == len(readings) and 5 <= len(readings) <= 13  # one read every 0.1 s
+    assert len(arm) > len(readings)  # most arm readings are newer than the gripper's
+
+
 def test_a_schema_the_backend_cannot_execute_is_refused_at_start(tmp_path, urdf_path, sdk_arm):
     with pytest.raises(ConfigError, match="'droid' sends joint_velocity actions .* backend 'xarm_sdk' cannot"):
         Graph(tmp_path, urdf_path, zero_service='', schema='droid', backend='xarm_sdk', xarm_ip='192.168.1.185')

@@ -23,13 +23,11 @@ import datetime
 from pathlib import Path
 from typing import Any
 
-from vt_msgs_py.convert import dict_to_joint_state
 from vt_msgs_py.errors import VtError
 from vt_policy_bridge import node_setup
-from vt_policy_bridge.actions import ActionDecoder
+from vt_policy_bridge.backend_joints import BackendJoints
 from vt_policy_bridge.backends.base import RobotBackend
 from vt_policy_bridge.bridge_params import Params
-from vt_policy_bridge.chunking import ChunkExecutor
 from vt_policy_bridge.episode import Episode, EpisodeConfig, EpisodeState
 from vt_policy_bridge.estop import answer_message, estop
 from vt_policy_bridge.kinematics import EeKinematics
@@ -93,8 +91,7 @@ class BridgeNode:
         self.status_pub = ctx.create_publisher(BRIDGE_STATUS, STATUS_TOPIC, RELIABLE)
         self.pose_pub = ctx.create_publisher(POSE_STAMPED, COMMANDED_POSE_TOPIC, RELIABLE)
         self.intervention_pub = ctx.create_publisher(SAFETY_INTERVENTION, INTERVENTION_TOPIC, RELIABLE)
-        self.joint_pub: Any = None
-        self._gripper_published_ns: int | None = None
+        self.backend_joints: BackendJoints | None = None  # when the backend reads the arm itself
         self.zero_client = ctx.create_client(TRIGGER, p.zero_service) if p.zero_service else None
         for topic in sorted({slot.topic for slot in self.schema.images}):
             msgtype = 'sensor_msgs/msg/CompressedImage' if topic.endswith('/compressed') else 'sensor_msgs/msg/Image'
@@ -158,7 +155,9 @@ class BridgeNode:
         self.safety = SafetyLayer(self.backend, node_setup.safety_limits(p), self.kinematics.limits, self.kinematics,
                                   self._on_intervention)
         if self.backend.publishes_joint_states:
-            self.joint_pub = self.ctx.create_publisher(JOINT_STATE, p.joint_states_topic, RELIABLE)
+            publisher = self.ctx.create_publisher(JOINT_STATE, p.joint_states_topic, RELIABLE)
+            self.backend_joints = BackendJoints(self.backend, self.builder, publisher, p.joint_states_topic,
+                                                p.arm_joints, self.trials.record)
         else:
             self.ctx.create_subscription(JOINT_STATE, p.joint_states_topic, self._on_joint_state, SENSOR_DATA)
         self._connect_pending = True
@@ -179,34 +178,14 @@ class BridgeNode:
         return True
 
     def _read_backend(self) -> None:
-        backend = self.backend
-        if backend is None or not backend.connected or not backend.publishes_joint_states or self.builder is None:
+        joints = self.backend_joints
+        if joints is None or self.backend is None or not self.backend.connected:
             return
         try:
-            state = backend.read_state()
+            joints.read()
         except VtError as exc:
             self.backend_error = str(exc)
             self.log.warning(f'reading the robot failed: {exc}', throttle_duration_sec=2.0)
-            return
-        positions = state.positions()
-        gripper_stamp = state.stamp_ns if state.gripper_stamp_ns is None else state.gripper_stamp_ns
-        if gripper_stamp == state.stamp_ns:
-            self._publish_joints(positions, state.stamp_ns)
-            return
-        # the gripper was read earlier than the arm: each goes out with its own stamp (merged by name)
-        arm = set(self.p.arm_joints)
-        self._publish_joints({n: v for n, v in positions.items() if n in arm}, state.stamp_ns)
-        if gripper_stamp != self._gripper_published_ns:
-            self._gripper_published_ns = gripper_stamp
-            self._publish_joints({n: v for n, v in positions.items() if n not in arm}, gripper_stamp)
-
-    def _publish_joints(self, positions: dict[str, float], stamp_ns: int) -> None:
-        if not positions or self.builder is None:
-            return
-        self.builder.update_joints(list(positions), list(positions.values()), stamp_ns)
-        msg = dict_to_joint_state(positions, stamp_ns)
-        self.joint_pub.publish(msg)
-        self.trials.record(self.p.joint_states_topic, JOINT_STATE, msg, stamp_ns)
 
     # --- inputs and timers -----------------------------------------------------------------------------
     def _on_image(self, topic: str, msg: Any) -> None:
@@ -293,14 +272,12 @@ class BridgeNode:
         condition = request.condition or self.p.condition
         episode_id = self.trials.unique_id(f'{stamp:%Y%m%d_%H%M%S}_{task.name}'
                                            + (f'_{condition}_t{request.trial}' if condition else ''))
-        p = self.p
-        config = EpisodeConfig(episode_id, prompt, task, condition, int(request.trial),
-                               node_setup.delta_reference(p.delta_reference, self.schema.action.kind), p.max_hold_s)
-        executor = ChunkExecutor(p.execution_mode, self.period_s, self.schema.action.steps_per_chunk,
-                                 p.async_margin_steps, p.initial_latency_s, max_in_flight=self.worker.size)
-        decoder = ActionDecoder(self.schema.action, task.action_scale, p.arm_joints)
         assert self.builder is not None and self.safety is not None
-        episode = Episode(config, self.schema, self.builder, decoder, executor, self.safety, self.worker, self.trials)
+        episode = node_setup.build_episode(
+            self.p, EpisodeConfig(episode_id, prompt, task, condition, int(request.trial),
+                                  node_setup.delta_reference(self.p.delta_reference, self.schema.action.kind),
+                                  self.p.max_hold_s),
+            self.schema, self.period_s, self.builder, self.safety, self.worker, self.trials)
         try:
             self.trials.open(episode)
         except VtError as exc:

@@ -1,5 +1,5 @@
-"""Turning the bridge node's parameters into its parts (schema, kinematics, backend, limits, clients),
-and preparing its process for the control timer (:func:`prepare_process`).
+"""Turning the bridge node's parameters into its parts (schema, kinematics, backend, limits, clients,
+each episode's executor and decoder), and preparing its process for the control timer (:func:`prepare_process`).
 
 Kept apart from :mod:`vt_policy_bridge.bridge_node` so that the node module stays a readable
 list of topics, services and callbacks, and so the CLI and the benchmark build the very same
@@ -12,12 +12,17 @@ from collections.abc import Callable
 from typing import Any
 
 from vt_msgs_py.errors import ConfigError
+from vt_policy_bridge.actions import ActionDecoder
 from vt_policy_bridge.backends import BackendOptions, RobotBackend, backend_class, make_backend
 from vt_policy_bridge.backends.streaming import StreamLimit
+from vt_policy_bridge.chunking import ChunkExecutor
+from vt_policy_bridge.episode import Episode, EpisodeConfig, EpisodeListener
 from vt_policy_bridge.kinematics import EeKinematics
+from vt_policy_bridge.observation import ObservationBuilder
 from vt_policy_bridge.openpi.client import ClientConfig
-from vt_policy_bridge.safety import SafetyLimits
+from vt_policy_bridge.safety import SafetyLayer, SafetyLimits
 from vt_policy_bridge.schemas import ObservationSchema, load_schema
+from vt_policy_bridge.worker import WorkerPool
 
 
 def parse_overrides(entries: list[str], field: str) -> dict[str, str]:
@@ -56,6 +61,17 @@ def delta_reference(value: str, action_kind: str) -> str:
     if value != 'auto':
         return value
     return 'measured' if action_kind == 'joint_velocity' else 'commanded'
+
+
+def build_episode(p: Any, config: EpisodeConfig, schema: ObservationSchema, period_s: float,
+                  builder: ObservationBuilder, safety: SafetyLayer, worker: WorkerPool,
+                  listener: EpisodeListener) -> Episode:
+    """One episode, with its chunk executor (the execution mode and latency parameters, one chunk in
+    flight per policy connection) and its action decoder (the task's action scale)."""
+    executor = ChunkExecutor(p.execution_mode, period_s, schema.action.steps_per_chunk, p.async_margin_steps,
+                             p.initial_latency_s, max_in_flight=worker.size)
+    decoder = ActionDecoder(schema.action, config.task.action_scale, p.arm_joints)
+    return Episode(config, schema, builder, decoder, executor, safety, worker, listener)
 
 
 def build_kinematics(urdf_text: str, source: str, p: Any) -> EeKinematics:
