@@ -10,8 +10,13 @@ after its last complete chunk: what readers take for a crashed recording, and re
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
+
+from vt_msgs_py.errors import BagError
+
+_LOG = logging.getLogger('vt.bag.writer')
 
 
 class DiskFile:
@@ -62,3 +67,44 @@ class DiskFile:
         if not self.closed:
             self.closed = True
             os.close(self._fd)
+
+
+class SavedFile:
+    """A bag's :class:`DiskFile` with what of it the OS has taken, chunk by chunk, and the cut back
+    to that when the disk refuses more.
+
+    :ivar saved: messages in the chunks the OS has taken.
+    :ivar good_end: file offset after the last of those chunks.
+    :ivar failure: set once the disk failed (the file is closed after its last good chunk).
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.file = DiskFile(path)
+        self.saved = 0
+        self.good_end = 0
+        self.failure: BagError | None = None
+
+    def kept(self, messages: int = 0) -> None:
+        """Everything written so far is in the file (plus ``messages`` more messages)."""
+        self.saved += messages
+        self.good_end = self.file.tell()
+
+    def fail(self, what: str, exc: OSError) -> BagError:
+        """The disk refused ``what``: cut the file after its last good chunk and close it.
+
+        The file then reads as a crashed recording (every chunk before the failure, one truncation
+        warning); no ``metadata.yaml`` is written. Nothing more can be written to the bag.
+        """
+        self.failure = BagError(
+            f'{self.path}: byte {self.good_end}: cannot write {what}: {exc.strerror or exc}; the file '
+            f'keeps the {self.saved} message(s) before that byte (no metadata.yaml)'
+        )
+        try:
+            self.file.truncate(self.good_end)
+        except OSError as cut:  # the file still reads up to the failed chunk, which reads as truncated
+            _LOG.warning('%s: cannot cut off the failed chunk at byte %d: %s', self.path, self.good_end,
+                         cut.strerror)
+        finally:
+            self.file.close()
+        return self.failure

@@ -20,7 +20,6 @@ lose what the OS had not written yet.)
 from __future__ import annotations
 
 import contextlib
-import logging
 import os
 from collections.abc import Iterable, Iterator
 from importlib.metadata import PackageNotFoundError, version
@@ -31,7 +30,7 @@ from typing import Any
 from mcap.writer import LIBRARY_IDENTIFIER
 from rosbags.interfaces import Qos
 
-from vt_msgs_py.bag.diskfile import DiskFile
+from vt_msgs_py.bag.diskfile import SavedFile
 from vt_msgs_py.bag.mcap_writer import McapWriter
 from vt_msgs_py.bag.metadata import (
     BagMetadata,
@@ -47,7 +46,6 @@ DEFAULT_CHUNK_SIZE = 2**20  # bytes; mcap's own default
 _COMPRESSION = {'zstd': 'zstd', 'lz4': 'lz4', 'none': '', '': ''}  # our name -> MCAP's
 _MESSAGE_OVERHEAD = 31  # bytes of an MCAP Message record besides its data
 __all__ = ['DEFAULT_CHUNK_SIZE', 'BagWriter', 'TopicSchema', 'checked_stamp']
-_LOG = logging.getLogger('vt.bag.writer')
 
 try:
     _VERSION = version('vt_msgs_py')
@@ -104,10 +102,7 @@ class BagWriter:
         self._custom: dict[str, str] = {}
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
-        self._stream: DiskFile | None = None
-        self._failure: BagError | None = None  # the disk failed: the file is closed after its last good chunk
-        self._saved = 0  # messages in the chunks the OS has taken
-        self._good_end = 0  # file offset after the last of those chunks
+        self._disk: SavedFile | None = None  # once opened
         self._mcap: McapWriter | None = None
         self._table = TopicTable(self.path)
         self._topics = self._table.topics
@@ -133,12 +128,12 @@ class BagWriter:
         self._check_open()
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            self._stream = DiskFile(self.path)  # closed by finish()
-            self._mcap = McapWriter(self._stream, _COMPRESSION[self._compression], self._chunk_size)
+            self._disk = SavedFile(self.path)  # closed by finish()
+            self._mcap = McapWriter(self._disk.file, _COMPRESSION[self._compression], self._chunk_size)
             self._mcap.start(profile='ros2', library=f'vt_msgs_py/{_VERSION} (records: {LIBRARY_IDENTIFIER})')
         except OSError as exc:
             raise BagError(f'{self.path}: cannot create: {exc.strerror}') from None
-        self._good_end = self._stream.tell()
+        self._disk.kept()
 
     def add_topic(
         self,
@@ -195,14 +190,8 @@ class BagWriter:
         schema = jazzy_schema(f'{self.path}: ', topic, msgtype)
         return schema.data.decode(), schema.type_hash
 
-    def write(
-        self,
-        topic: str,
-        msg: Any,
-        log_time_ns: int,
-        msgtype: str | None = None,
-        publish_time_ns: int | None = None,
-    ) -> None:
+    def write(self, topic: str, msg: Any, log_time_ns: int, msgtype: str | None = None,
+              publish_time_ns: int | None = None) -> None:
         """Serialize a typestore dataclass to CDR and write it.
 
         :param topic: topic name.
@@ -223,14 +212,8 @@ class BagWriter:
         """
         return self._table.serialize(topic, msg, msgtype)
 
-    def write_raw(
-        self,
-        topic: str,
-        msgtype: str,
-        data: bytes | bytearray | memoryview,
-        log_time_ns: int,
-        publish_time_ns: int | None = None,
-    ) -> None:
+    def write_raw(self, topic: str, msgtype: str, data: bytes | bytearray | memoryview, log_time_ns: int,
+                  publish_time_ns: int | None = None) -> None:
         """Write already serialized CDR bytes unchanged (replay tools copy input topics this way).
 
         :param data: CDR with its 4-byte encapsulation header, e.g. :attr:`BagMessage.data`.
@@ -327,8 +310,8 @@ class BagWriter:
             failed chunk starts; the file is closed there, keeping :attr:`saved_message_count` messages.
         """
         self._check_not_editing()
-        if self._failure is not None:
-            raise self._failure
+        if self._disk is not None and self._disk.failure is not None:
+            raise self._disk.failure
         if self._mcap is not None and not self._finished:
             self._close_chunk()
         self._chunk_bytes = 0
@@ -350,39 +333,22 @@ class BagWriter:
     @property
     def saved_message_count(self) -> int:
         """Messages in the chunks the OS has taken: what the file holds, also after a disk failure."""
-        return self._saved
+        return self._disk.saved if self._disk is not None else 0
 
     def _close_chunk(self) -> None:
-        """Close the open chunk, or fail the bag (see :meth:`_fail`) when the disk refuses it."""
-        assert self._mcap is not None and self._stream is not None
+        """Close the open chunk, or fail the bag (:meth:`SavedFile.fail`) when the disk refuses it."""
+        assert self._mcap is not None and self._disk is not None
         pending = self._mcap.chunk_message_count
         try:
             self._mcap.flush()
         except OSError as exc:
             raise self._fail(f'a chunk of {pending} message(s)', exc) from None
-        self._saved += pending
-        self._good_end = self._stream.tell()
+        self._disk.kept(pending)
 
     def _fail(self, what: str, exc: OSError) -> BagError:
-        """The disk refused ``what``: cut the file after its last good chunk and close it.
-
-        The file then reads as a crashed recording (every chunk before the failure, one truncation
-        warning); no ``metadata.yaml`` is written. Nothing more can be written to the bag.
-        """
-        assert self._stream is not None
-        self._failure = BagError(
-            f'{self.path}: byte {self._good_end}: cannot write {what}: {exc.strerror or exc}; the file '
-            f'keeps the {self._saved} message(s) before that byte (no metadata.yaml)'
-        )
+        assert self._disk is not None
         self._finished = True
-        try:
-            self._stream.truncate(self._good_end)
-        except OSError as cut:  # the file still reads up to the failed chunk, which reads as truncated
-            _LOG.warning('%s: cannot cut off the failed chunk at byte %d: %s', self.path, self._good_end,
-                         cut.strerror)
-        finally:
-            self._stream.close()
-        return self._failure
+        return self._disk.fail(what, exc)
 
     def metadata(self) -> BagMetadata:
         """The metadata.yaml content for what has been written so far."""
@@ -400,7 +366,7 @@ class BagWriter:
         if self._finished:
             return
         self.open()
-        assert self._mcap is not None and self._stream is not None
+        assert self._mcap is not None and self._disk is not None
         self._close_chunk()
         self._finished = True
         meta = self.metadata()
@@ -409,10 +375,10 @@ class BagWriter:
                 'rosbag2', {'serialized_metadata': dump_yaml(metadata_to_dict(meta)).rstrip('\n')}
             )
             self._mcap.finish()
-            os.fsync(self._stream.fileno())
+            os.fsync(self._disk.file.fileno())
         except OSError as exc:
             raise self._fail('the summary', exc) from None
-        self._stream.close()
+        self._disk.file.close()
         write_metadata(meta, self.folder)
 
     def _check_not_editing(self) -> None:
@@ -422,4 +388,4 @@ class BagWriter:
     def _check_open(self) -> None:
         self._check_not_editing()
         if self._finished:
-            raise self._failure or BagError(f'{self.path}: the bag is finished; nothing more can be written to it')
+            raise (self._disk.failure if self._disk is not None else None) or BagError(f'{self.path}: the bag is finished; nothing more can be written to it')
