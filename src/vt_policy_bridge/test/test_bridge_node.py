@@ -410,3 +410,27 @@ def test_droid_preset_sends_its_keys_and_executes_8_of_15_joint_steps(make_graph
     # 0.8 (lift's action scale) * row/10 * 0.2 rad: rows 2..8, then the next chunk starts over at row 1
     np.testing.assert_allclose(steps[:7], 0.8 * 0.2 * 0.1 * np.arange(2, 9), atol=2e-5)  # recorded to 10 µrad
     assert steps[7] == pytest.approx(0.8 * 0.2 * 0.1 * 1, abs=2e-5)
+
+
+def test_each_safety_reason_is_warned_of_and_each_is_throttled_on_its_own(make_graph, caplog):
+    """Every step is clamped for two reasons at once (a 0.4 m and 0.4 rad step): both are named in
+    the log, then each at most once a second, while every clamp is still counted. (rclpy throttles
+    per call site: one throttled line for all reasons named only the first.)"""
+    import logging
+
+    def lunging_policy(obs, index):
+        chunk = np.zeros((10, 7), np.float32)
+        chunk[:, 0] = 0.5  # Δx 0.4 m after the task's 0.8 action scale: above max_step_translation_m
+        chunk[:, 3] = 0.5  # Δrotation 0.4 rad: above max_step_rotation_rad
+        chunk[:, 6] = -1.0
+        return {'actions': chunk}
+
+    g = make_graph(zero_service='', policy=lunging_policy)
+    with caplog.at_level(logging.WARNING, logger=g.node.log.name):
+        assert g.start(task='long').success
+        episode = g.node.episode
+        assert g.ex.spin_until(lambda: episode.safety.counts['step_translation'] >= 15, 5.0)
+    warned = [r.getMessage().split(':')[1].strip() for r in caplog.records if r.getMessage().startswith('safety: ')]
+    assert 'step_translation' in warned and 'step_rotation' in warned
+    assert warned.count('step_translation') <= 2 and warned.count('step_rotation') <= 2  # in about a second
+    assert episode.safety.counts['step_rotation'] >= 15
