@@ -470,3 +470,20 @@ def test_a_controller_tcp_offset_other_than_ee_frame_is_refused_at_connect_and_c
     with pytest.raises(BackendError, match='172.0 mm'):
         backend.clear_stop()
     assert backend.streamer.step() is None  # still paused: nothing streams
+
+
+def test_setpoints_refused_right_before_the_backend_disconnects_are_told(caplog):
+    """Half a second of refused setpoints and then the bridge shuts down: the once-a-second line
+    never came, so stopping the stream tells them."""
+    backend, apis, clock = make()
+    backend.connect()
+    backend.send_pose_target(Pose(np.array([0.41, 0.0, 0.3]), rotvec_to_matrix([math.pi, 0, 0])))
+    apis[0].fail['set_servo_cartesian_aa'] = 1
+    with caplog.at_level(logging.WARNING, logger='vt.policy.streaming'):
+        for _ in range(100):  # 0.5 s of the 200 Hz stream
+            backend.streamer.step()
+            clock.t += backend.streamer.period_s
+        backend.disconnect()
+    warned = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert warned[0].startswith('servo setpoint failed (1 in a row')
+    assert warned[-1].startswith('servo setpoint failed 99 more time(s) since the last line, before it stopped')

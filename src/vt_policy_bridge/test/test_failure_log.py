@@ -98,6 +98,21 @@ def test_failures_between_lines_are_told_once_the_calls_go_through_again(lines):
     assert [m for _, m in lines()][-1] == 'y failed 70 more time(s) since the last line: ret 1 x70'
 
 
+def test_failures_still_untold_when_the_caller_stops_are_told_by_close(lines):
+    """A burst right before a recorder closes or a stream stops: no later call brings their line."""
+    streak = FailureStreak(_LOG, 'x')
+    streak.close()
+    assert lines() == []  # nothing failed: nothing to say
+    for k in range(40):
+        streak.failed(k * 0.01, 'ret 1' if k < 30 else 'ret 9')
+    told = len(lines())
+    streak.close()
+    assert len(lines()) == told + 1
+    assert lines()[-1][1].startswith('x failed ') and 'more time(s) since the last line, before it stopped: ' in lines()[-1][1]
+    streak.close()
+    assert len(lines()) == told + 1  # told once
+
+
 def test_the_level_is_the_callers(lines):
     streak = FailureStreak(_LOG, 'recording to /tmp/ep', logging.ERROR)
     streak.failed(0.0, 'disk full')
@@ -115,7 +130,11 @@ def test_the_episode_recorder_counts_every_refused_message_and_logs_a_line_a_sec
     with caplog.at_level(logging.ERROR, logger='vt.policy.recorder'):
         for _ in range(300):
             recorder.action(np.zeros(7), -1)  # a negative log time: refused by the bag
-    recorder.close()
+        recorder.close()
     assert recorder.write_errors == 300 and recorder.messages == 0
     errors = [r.getMessage() for r in caplog.records if r.name == 'vt.policy.recorder']
-    assert 1 <= len(errors) <= 2 and errors[0].startswith(f'recording to {tmp_path / "episode"} failed (1 in a row): ')
+    assert 2 <= len(errors) <= 3 and errors[0].startswith(f'recording to {tmp_path / "episode"} failed (1 in a row): ')
+    # the failures after the last line are told when the recording closes, not lost with it
+    assert 'before it stopped' in errors[-1]
+    if len(errors) == 2:  # no once-a-second line in between: the close tells the 299 others
+        assert errors[-1].startswith(f'recording to {tmp_path / "episode"} failed 299 more time(s)')

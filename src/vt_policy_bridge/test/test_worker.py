@@ -98,4 +98,5 @@ def test_a_server_failing_every_request_is_logged_once_a_second_with_every_failu
             pool.stop()
     assert len(outcomes) >= 5 and all(o.error is not None for o in outcomes)  # every failure an outcome
     warned = [r.getMessage() for r in caplog.records if r.name == 'vt.policy.worker']
-    assert 1 <= len(warned) <= 2 and warned[0].startswith('inference failed (1 in a row): after ')
+    assert 2 <= len(warned) <= 3 and warned[0].startswith('inference failed (1 in a row): after ')
+    assert 'more time(s) since the last line, before it stopped: PolicyServerError x' in warned[-1]  # told at stop

@@ -7,6 +7,9 @@ a warning per failure is hundreds of lines a second for as long as the bridge ru
 everything else in the console and in ``/rosout``. So a :class:`FailureStreak` logs a failure
 when it is the first one, when it is of another kind than the last one logged, and otherwise at
 most every :data:`FAILURE_LOG_PERIOD_S`, each line saying what failed since the line before.
+Failures after the last line are told by the next call that goes through once that line is due,
+or by :meth:`FailureStreak.close` when the caller stops (a recording closed, a stream, a backend or
+a worker stopped).
 """
 
 from __future__ import annotations
@@ -71,6 +74,14 @@ class FailureStreak:
         if self.count and self._logged_streak:
             self.logger.info('%s goes through again, after %d failed in a row', self.what, self.count)
         self.count, self._logged_streak = 0, False
+
+    def close(self) -> None:
+        """The caller stops calling (a recording closed, a stream or a backend stopped): failures not
+        told yet are told now, since no later call will bring their line."""
+        if self._since:
+            self.logger.log(self.level, '%s failed %d more time(s) since the last line, before it stopped: %s',
+                            self.what, sum(self._since.values()), self._untold())
+            self._since = collections.Counter()
 
     def _untold(self) -> str:
         """The failures not logged since the last line, by kind (``'ret 1 x99, ret 9 x1'``)."""

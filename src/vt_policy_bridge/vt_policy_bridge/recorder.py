@@ -99,6 +99,7 @@ class EpisodeRecorder:
     def close(self) -> None:
         """Finish the file (idempotent); what was written stays readable even after errors."""
         writer, self._writer = self._writer, None
+        self._failing.close()
         if writer is not None:
             try:
                 writer.finish()

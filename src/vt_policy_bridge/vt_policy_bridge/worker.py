@@ -93,6 +93,8 @@ class InferenceWorker:
             self._thread.join(timeout=timeout_s)
             self._thread = None
         self.client.close()
+        self._unusable.close()
+        self._failing.close()
 
     def submit(self, observation: Observation | dict[str, Any], request_ns: int) -> bool:
         """Queue one observation; False (and nothing queued) if a request is already pending.

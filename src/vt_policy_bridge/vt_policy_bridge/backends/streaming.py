@@ -220,6 +220,7 @@ class ServoStreamer:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self._thread = None
+        self._failing.close()
 
 
 def pose_to_mm_aa(pose: Pose) -> list[float]:

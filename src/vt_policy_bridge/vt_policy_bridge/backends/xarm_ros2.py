@@ -257,6 +257,8 @@ class XArmRos2Backend(RobotBackend):
             self._timer.cancel()
             self._timer = None
         self._connected = False
+        for streak in self._streaks.values():
+            streak.close()
 
     def read_state(self) -> RobotState:
         self._require_connected()
