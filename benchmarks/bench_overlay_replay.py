@@ -77,14 +77,14 @@ START = 1_700_000_000_000_000_000
 
 
 def make_recording(folder: Path, frames: int) -> None:
-    """``frames`` camera frames at 30 Hz with 100 Hz joints and taxels, in log-time order (zstd chunks)."""
+    """``frames`` camera frames at 30 Hz with 100 Hz joints and taxels, in log-time order (``--compression`` chunks)."""
     rng = np.random.default_rng(0)
     base = cv2.GaussianBlur(rng.integers(0, 255, (480, 640, 3), dtype=np.uint8), (0, 0), 2)
     k = np.array([[616.82, 0, 321.82], [0, 616.61, 239.91], [0, 0, 1]])
     intrinsics = CameraIntrinsics(640, 480, k, np.zeros(5), 'plumb_bob', 'external')
     duration = int(frames * 1e9 / 30)
     events = [(i * 33_333_333, 'image') for i in range(frames)] + [(i * 10_000_000, 'fast') for i in range(duration // 10_000_000)]
-    with BagWriter(folder) as bag:
+    with BagWriter(folder, compression=COMPRESSION) as bag:
         for t, kind in sorted(events):
             stamp = START + t
             if kind == 'image':

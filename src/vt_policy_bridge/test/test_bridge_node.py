@@ -434,3 +434,20 @@ def test_each_safety_reason_is_warned_of_and_each_is_throttled_on_its_own(make_g
     assert 'step_translation' in warned and 'step_rotation' in warned
     assert warned.count('step_translation') <= 2 and warned.count('step_rotation') <= 2  # in about a second
     assert episode.safety.counts['step_rotation'] >= 15
+
+
+def test_limits_changed_at_runtime_are_what_the_next_steps_are_clamped_to(make_graph):
+    """``ros2 param set /bridge_node max_step_translation_m 0.002`` during an episode: the scripted
+    approach (3.2 mm a step) is clamped to 2 mm from then on; an invalid limit is refused and changes nothing."""
+    g = make_graph(zero_service='')
+    assert g.start(task='long').success
+    episode = g.node.episode
+    assert g.ex.spin_until(lambda: episode.steps_executed >= 5, 5.0)
+    assert episode.safety.counts['step_translation'] == 0
+    assert g.node.ctx.set_parameters({'max_step_translation_m': 0.002}).successful
+    assert g.ex.spin_until(lambda: episode.safety.counts['step_translation'] >= 3, 5.0)
+    clamped = [i.detail for i in g.interventions if i.reason == 'step_translation']
+    assert clamped[-1].startswith('3.2 mm step clamped to 2.0 mm')
+    result = g.node.ctx.set_parameters({'workspace_min': [0.9, 0.0, 0.0]})  # above workspace_max: refused
+    assert not result.successful and 'workspace_min' in result.reason
+    assert episode.safety.limits.max_step_translation_m == 0.002 and episode.safety.limits.workspace_min[0] == 0.15

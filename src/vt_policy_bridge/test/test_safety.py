@@ -216,3 +216,31 @@ def test_invalid_limits_are_rejected():
         SafetyLimits(workspace_min=(1, 0, 0), workspace_max=(0, 1, 1))
     with pytest.raises(ValueError, match='max_step_translation_m'):
         SafetyLimits(max_step_translation_m=0)
+
+
+def test_the_joint_rules_judge_by_what_is_set_on_the_layer(rig, kinematics):
+    """A lab narrows a joint's band (or the control period) on the layer for a first run on the
+    arm: the joint rules must enforce that, not the values the layer was built with."""
+    from vt_policy_bridge.kinematics import JointLimit
+
+    safety, backend, events = rig
+    safety.anchor(None, HOME_JOINTS)
+    target = dict(HOME_JOINTS, joint1=HOME_JOINTS['joint1'] + 0.1)
+    assert safety.send(Command(None, target, False, np.zeros(7)), HOME_JOINTS, 1).clamped == ()
+    safety.joint_limits = dict(kinematics.limits, joint1=JointLimit(-0.1, 0.1))
+    assert safety.joint_limits['joint1'] == JointLimit(-0.1, 0.1)
+    sent = safety.send(Command(None, target, False, np.zeros(7)), HOME_JOINTS, 2)
+    assert sent.clamped == ('joint_limit',) and sent.joints['joint1'] == pytest.approx(0.1 - safety.limits.joint_margin_rad)
+    # the joint step bound of a pose step is the URDF velocity x the period: a 10x longer period
+    # allows 10x the joint move, a 100x lower velocity limit 100x less
+    start = Pose.from_matrix(kinematics.pose(NEAR_SINGULAR))
+    target_pose = rotated(start, [0, 0, -0.15])  # 0.546 rad of joint7 near the wrist singularity
+    safety.joint_limits = kinematics.limits
+    safety.limits = SafetyLimits(max_step_joint_rad=3.0)
+    safety.period_s = 1.0
+    safety.anchor(start, NEAR_SINGULAR)
+    assert safety.send(Command(target_pose, None, False, np.zeros(7)), NEAR_SINGULAR, 3).clamped == ()
+    safety.velocity_limits = {name: 0.0314 for name in safety.velocity_limits}
+    safety.anchor(start, NEAR_SINGULAR)
+    assert safety.send(Command(target_pose, None, False, np.zeros(7)), NEAR_SINGULAR, 4).clamped == ('joint_step',)
+    assert safety.period_s == 1.0 and safety.kinematics is kinematics

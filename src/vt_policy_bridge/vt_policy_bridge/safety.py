@@ -130,9 +130,9 @@ class SafetyLayer:
         self.backend = backend
         self._limits = limits
         self.on_intervention = on_intervention
-        self.period_s = float(period_s if period_s is not None else backend.options.period_s)
         #: the joint rules (``joint_step``, ``joint_limit``)
-        self.joints = JointGuard(limits, joint_limits, kinematics, self.period_s, self._intervene)
+        self.joints = JointGuard(limits, joint_limits, kinematics,
+                                 float(period_s if period_s is not None else backend.options.period_s), self._intervene)
         self.counts: collections.Counter[str] = collections.Counter()
         self.estopped = False
         self._last_pose: Pose | None = None
@@ -156,6 +156,43 @@ class SafetyLayer:
     def limits(self, limits: SafetyLimits) -> None:
         """New limits (the bridge's parameters changed at runtime): the joint rules take them too."""
         self._limits = self.joints.limits = limits
+
+    # what the joint rules judge by, read and set where they are used (a band narrowed for a first
+    # run on the arm must narrow what is enforced)
+    @property
+    def joint_limits(self) -> dict[str, JointLimit]:
+        """URDF limits of the arm joints, radians."""
+        return self.joints.joint_limits
+
+    @joint_limits.setter
+    def joint_limits(self, limits: Mapping[str, JointLimit]) -> None:
+        self.joints.joint_limits = dict(limits)
+
+    @property
+    def kinematics(self) -> EeKinematics | None:
+        return self.joints.kinematics
+
+    @kinematics.setter
+    def kinematics(self, kinematics: EeKinematics | None) -> None:
+        self.joints.kinematics = kinematics
+
+    @property
+    def velocity_limits(self) -> dict[str, float]:
+        """URDF velocity limits of the arm joints, rad/s (none: unbounded)."""
+        return self.joints.velocity_limits
+
+    @velocity_limits.setter
+    def velocity_limits(self, limits: Mapping[str, float]) -> None:
+        self.joints.velocity_limits = dict(limits)
+
+    @property
+    def period_s(self) -> float:
+        """The control period, seconds: URDF velocity x this bounds a joint step."""
+        return self.joints.period_s
+
+    @period_s.setter
+    def period_s(self, period_s: float) -> None:
+        self.joints.period_s = float(period_s)
 
     # --- bookkeeping --------------------------------------------------------------------------------
     def _intervene(self, reason: str, detail: str, stamp_ns: int) -> None:
