@@ -110,6 +110,12 @@ class SentCommand:
     stamp_ns: int
 
 
+def _joint_rule(name: str, doc: str) -> property:
+    """An attribute of :class:`SafetyLayer` that is its :class:`JointGuard`'s ``name``."""
+    return property(lambda layer: getattr(layer.joints, name),
+                    lambda layer, value: setattr(layer.joints, name, value), doc=doc)
+
+
 class SafetyLayer:
     """Checks, clamps, counts, and forwards to a backend.
 
@@ -157,42 +163,12 @@ class SafetyLayer:
         """New limits (the bridge's parameters changed at runtime): the joint rules take them too."""
         self._limits = self.joints.limits = limits
 
-    # what the joint rules judge by, read and set where they are used (a band narrowed for a first
-    # run on the arm must narrow what is enforced)
-    @property
-    def joint_limits(self) -> dict[str, JointLimit]:
-        """URDF limits of the arm joints, radians."""
-        return self.joints.joint_limits
-
-    @joint_limits.setter
-    def joint_limits(self, limits: Mapping[str, JointLimit]) -> None:
-        self.joints.joint_limits = dict(limits)
-
-    @property
-    def kinematics(self) -> EeKinematics | None:
-        return self.joints.kinematics
-
-    @kinematics.setter
-    def kinematics(self, kinematics: EeKinematics | None) -> None:
-        self.joints.kinematics = kinematics
-
-    @property
-    def velocity_limits(self) -> dict[str, float]:
-        """URDF velocity limits of the arm joints, rad/s (none: unbounded)."""
-        return self.joints.velocity_limits
-
-    @velocity_limits.setter
-    def velocity_limits(self, limits: Mapping[str, float]) -> None:
-        self.joints.velocity_limits = dict(limits)
-
-    @property
-    def period_s(self) -> float:
-        """The control period, seconds: URDF velocity x this bounds a joint step."""
-        return self.joints.period_s
-
-    @period_s.setter
-    def period_s(self, period_s: float) -> None:
-        self.joints.period_s = float(period_s)
+    # what the joint rules judge by, read and set on the layer, where a lab looks for it (a band
+    # narrowed for a first run on the arm must narrow what is enforced)
+    joint_limits = _joint_rule('joint_limits', 'URDF position limits of the arm joints, radians.')
+    kinematics = _joint_rule('kinematics', 'Predicts the joint move of a pose target (``None``: none).')
+    velocity_limits = _joint_rule('velocity_limits', 'URDF velocity limits of the arm joints, rad/s (none: unbounded).')
+    period_s = _joint_rule('period_s', 'The control period, seconds: URDF velocity x this bounds a joint step.')
 
     # --- bookkeeping --------------------------------------------------------------------------------
     def _intervene(self, reason: str, detail: str, stamp_ns: int) -> None:
