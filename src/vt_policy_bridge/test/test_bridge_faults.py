@@ -455,6 +455,20 @@ def test_xarm_ros2_an_arm_refusing_every_setpoint_is_warned_of_once_a_second(mak
         '/xarm/set_servo_cartesian_aa goes through again']
 
 
+def test_xarm_ros2_refusals_after_the_last_line_are_told_when_the_bridge_shuts_down(make_graph, caplog):
+    """Half a second of refused setpoints and then the bridge stops: no later call brings the line
+    that says how many more were refused, so the backend's disconnect tells them."""
+    g, driver = running_episode(make_graph, settle_s=0.3)
+    driver.ret['set_servo_cartesian_aa'] = 1
+    with caplog.at_level(logging.WARNING, logger='vt.policy.xarm_ros2'):
+        g.ex.spin_for(0.5)
+        g.node.shutdown()
+    warned = [r.getMessage() for r in caplog.records if r.name == 'vt.policy.xarm_ros2']
+    assert warned[0].startswith('/xarm/set_servo_cartesian_aa failed (1 in a row): ')
+    assert warned[-1].startswith('/xarm/set_servo_cartesian_aa failed ')
+    assert 'more time(s) since the last line, before it stopped: ret 1 x' in warned[-1]
+
+
 def test_xarm_ros2_a_gripper_answered_after_the_arm_stopped_is_waited_for(make_graph):
     """xarm_ros2 answers set_gripper_position only after the SDK has waited for the arm to stop (about
     0.5 s even at rest): that is no failure, and the grasp state follows once ret 0 arrives."""
