@@ -5,6 +5,7 @@ Fake device -> pty -> DriverNode (real-time executor) -> probe, as in test_end_t
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -29,10 +30,9 @@ def stream(harness, tmp_path: Path, device: FakeDevice, seconds: float):
     return h
 
 
-@pytest.mark.parametrize(('protocol', 'clock_scale', 'rate'), [('csv', 0.001, '0.001'), ('vt1', 0.0, '0')],
-                         ids=['millis', 'constant'])
+@pytest.mark.parametrize(('protocol', 'clock_scale'), [('csv', 0.001), ('vt1', 0.0)], ids=['millis', 'constant'])
 def test_an_implausible_device_clock_falls_back_to_receive_times(harness, tmp_path: Path, protocol: str,
-                                                                 clock_scale: float, rate: str) -> None:
+                                                                 clock_scale: float) -> None:
     """Firmware sending ``millis()`` as ``device_time_us``, or a constant: without the fallback
     every stamp lands within milliseconds of the first one, with the status OK."""
     device = FakeDevice(protocol, 2, 9, rate_hz=RATE_HZ, faults=Faults(clock_scale=clock_scale),
@@ -50,7 +50,10 @@ def test_an_implausible_device_clock_falls_back_to_receive_times(harness, tmp_pa
     assert h.node.clock.implausible and h.node.clock.implausible_count == 1
     status = h.status()
     assert status['_level'] == '1' and 'device clock implausible' in status['_message']
-    assert f'advanced {rate} s per host second' in status['_message']
+    # the status says the rate it measured: millis() advances 0.001 s per host second, give or take
+    # the host's scheduling over the window (0.000999 under a loaded CI run)
+    measured = re.search(r'it advanced (\S+) s per host second', status['_message'])
+    assert measured is not None and float(measured[1]) == pytest.approx(clock_scale, rel=0.05, abs=1e-9)
     assert status['clock_implausible'] == '1' and 'implausible' in status['stamp_source']
 
 
