@@ -1,11 +1,11 @@
-"""The arm's joints as a backend that reads them itself (``xarm_sdk``, ``dry_run``) reports them: published and observed.
+"""The joints a backend reads itself (``xarm_sdk``, ``dry_run``): published and observed.
 
 Such a backend is the only source of the arm's state, so the bridge publishes what it reads on
 ``joint_states_topic`` (for the overlay node and the recorder) and feeds the same readings to the
 observation builder. The SDK reads the gripper less often than the arm: when its reading is older,
 the arm and the gripper go out as two messages, each with its own stamp (consumers merge joint
-states by name), and a gripper reading is published once, not again with later arm readings (before, one read
-with the arm went out a second time alone, at the next tick).
+states by name), and each gripper reading is published once, whether it went out with the arm or
+alone.
 """
 
 from __future__ import annotations

@@ -179,7 +179,7 @@ class BridgeNode:
 
     def _read_backend(self) -> None:
         joints = self.backend_joints
-        if joints is None or self.backend is None or not self.backend.connected:
+        if joints is None or not joints.backend.connected:
             return
         try:
             joints.read()

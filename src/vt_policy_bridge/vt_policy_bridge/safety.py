@@ -134,7 +134,6 @@ class SafetyLayer:
                  on_intervention: Callable[[Intervention], None] | None = None,
                  period_s: float | None = None) -> None:
         self.backend = backend
-        self._limits = limits
         self.on_intervention = on_intervention
         #: the joint rules (``joint_step``, ``joint_limit``)
         self.joints = JointGuard(limits, joint_limits, kinematics,
@@ -154,17 +153,9 @@ class SafetyLayer:
         self.last_backend_error = ''
         self._failures_seen = 0  # the backend's health().failures already counted (check_backend)
 
-    @property
-    def limits(self) -> SafetyLimits:
-        return self._limits
-
-    @limits.setter
-    def limits(self, limits: SafetyLimits) -> None:
-        """New limits (the bridge's parameters changed at runtime): the joint rules take them too."""
-        self._limits = self.joints.limits = limits
-
-    # what the joint rules judge by, read and set on the layer, where a lab looks for it (a band
-    # narrowed for a first run on the arm must narrow what is enforced)
+    # the joint rules' settings, read and set on the layer, where a lab (and the bridge, on a
+    # parameter change) looks for them: one copy, so that what is set is what is enforced
+    limits = _joint_rule('limits', 'The limits above (the joint rules read the same).')
     joint_limits = _joint_rule('joint_limits', 'URDF position limits of the arm joints, radians.')
     kinematics = _joint_rule('kinematics', 'Predicts the joint move of a pose target (``None``: none).')
     velocity_limits = _joint_rule('velocity_limits', 'URDF velocity limits of the arm joints, rad/s (none: unbounded).')

@@ -310,8 +310,8 @@ class BagWriter:
             failed chunk starts; the file is closed there, keeping :attr:`saved_message_count` messages.
         """
         self._check_not_editing()
-        if self._disk is not None and self._disk.failure is not None:
-            raise self._disk.failure
+        if self._failure is not None:
+            raise self._failure
         if self._mcap is not None and not self._finished:
             self._close_chunk()
         self._chunk_bytes = 0
@@ -344,6 +344,11 @@ class BagWriter:
         except OSError as exc:
             raise self._fail(f'a chunk of {pending} message(s)', exc) from None
         self._disk.kept(pending)
+
+    @property
+    def _failure(self) -> BagError | None:
+        """What the disk refused, once it did (the bag is closed after its last good chunk)."""
+        return self._disk.failure if self._disk is not None else None
 
     def _fail(self, what: str, exc: OSError) -> BagError:
         assert self._disk is not None
@@ -388,4 +393,4 @@ class BagWriter:
     def _check_open(self) -> None:
         self._check_not_editing()
         if self._finished:
-            raise (self._disk.failure if self._disk is not None else None) or BagError(f'{self.path}: the bag is finished; nothing more can be written to it')
+            raise self._failure or BagError(f'{self.path}: the bag is finished; nothing more can be written to it')
